@@ -42,6 +42,9 @@ def register(subparsers) -> None:
                         "states, 20x20x12 grid): minutes, labelled QUICK RUN, into runs/quick")
     p.add_argument("--seeds", type=int, default=None, metavar="N",
                    help="seeds per method and config (3; quick: 1)")
+    p.add_argument("--batch-seeds", nargs="+", default=None, metavar="K|CFG=K",
+                   help="train K seeds as one batched run (one process, more env-steps/s per "
+                        "core); CFG=K sets it for one config, e.g. 3 example1=2 (1)")
     p.add_argument("--seed0", type=int, default=0, metavar="S", help="first seed (0)")
     p.add_argument("--steps", type=int, default=None, metavar="N",
                    help="training steps per run (the config's: 1000000; quick: 3000)")
@@ -93,10 +96,28 @@ def plan_from_args(args: argparse.Namespace):
                   steps=args.steps, seed0=args.seed0, n_eval=args.n_eval,
                   n_tight=args.n_large, horizon=args.horizon, grid=grid,
                   audit=not args.no_audit, crossval=not args.no_crossval)
+    common.update(_batching(args.batch_seeds or []))
     if args.quick:
         plan = quick_plan(**common)
         return plan if not ddpg else Plan(**{**plan.__dict__, "ddpg": {**plan.ddpg, **ddpg}})
     return Plan(**{k: v for k, v in common.items() if v is not None}, ddpg=ddpg)
+
+
+def _batching(items: list[str]) -> dict:
+    """``--batch-seeds`` items (``K`` or ``CFG=K``) as Plan fields."""
+    out: dict = {}
+    for item in items:
+        name, sep, value = item.rpartition("=")
+        try:
+            k = int(value)
+        except ValueError:
+            raise ConfigError(f"--batch-seeds {item!r}: expected K or CFG=K with an integer K"
+                              ) from None
+        if sep:
+            out.setdefault("batch_by_config", {})[Path(name).stem] = k
+        else:
+            out["batch_seeds"] = k
+    return out
 
 
 def command_line(args: argparse.Namespace) -> str:
@@ -111,6 +132,8 @@ def command_line(args: argparse.Namespace) -> str:
         if value is not None and not (name == "seed0" and value == 0) and not (
                 name == "backend" and value == "process"):
             parts.append(f"--{name.replace('_', '-')} {shlex.quote(str(value))}")
+    if args.batch_seeds:
+        parts.append("--batch-seeds " + " ".join(map(shlex.quote, args.batch_seeds)))
     if args.configs:
         parts.append("--configs " + " ".join(map(shlex.quote, args.configs)))
     parts += [f"--set {shlex.quote(s)}" for s in args.set]

@@ -4,7 +4,9 @@ A :class:`Plan` says what a reproduction covers (configs, seeds, budget, evaluat
 abstraction grid); :func:`build_jobs` turns it into :class:`Job` s:
 
 * ``satisfiable/<cfg>`` — which evaluation states can satisfy φ at all (abstraction, Pmax > 0);
-* ``train/<cfg>/<method>/s<seed>`` — one DDPG run (``ltlcert.rl.train``), resumable;
+* ``train/<cfg>/<method>/s<seed>`` — one DDPG run (``ltlcert.rl.train``), resumable; with
+  ``batch_seeds = K > 1``, ``train/<cfg>/<method>/s<a>-<b>`` trains seeds a..b as the K
+  members of one batched learner (one process, ~1.6× the env-steps/s per core at K = 3);
 * ``evaluate/<cfg>/<method>/s<seed>`` — success on the 30 states and on the large set,
   trajectories from the paper's figure start points (after its ``train``);
 * ``audit/<cfg>`` and ``crossval/<cfg>/<method>/s<seed>`` — the theorem audit and the
@@ -25,7 +27,8 @@ from typing import Any, Mapping
 from ltlcert.errors import ConfigError
 
 __all__ = ["Plan", "Job", "build_jobs", "PAPER_SUCCESS", "PAPER_CONFIGS", "METHODS",
-           "resolve_config", "QUICK_LABEL", "quick_plan", "run_name", "topological"]
+           "resolve_config", "QUICK_LABEL", "quick_plan", "run_name", "topological",
+           "seed_groups"]
 
 METHODS = ("fixed", "uniform")
 #: Success rates of the paper (30 initial states): standard method (fixed q_0) and ours.
@@ -79,6 +82,8 @@ class Plan:
     audit_gammas: tuple[float, ...] | None = None     # None: the audit's default sweep
     audit_sweep_rg: bool = True         # r_g/10, r_g, 10 r_g (False: the config's r_g only)
     crossval_map: int = 12              # k × k start positions of the cross-validation maps
+    batch_seeds: int = 1                # seeds trained together in one batched run
+    batch_by_config: Mapping[str, int] = field(default_factory=dict)   # stem → K override
 
     def __post_init__(self) -> None:
         if self.seeds < 1:
@@ -89,6 +94,27 @@ class Plan:
             raise ConfigError("the evaluation sets need ≥ 1 state each")
         if not self.configs:
             raise ConfigError("--configs names no configuration")
+        for name, k in {"--batch-seeds": self.batch_seeds, **self.batch_by_config}.items():
+            if not isinstance(k, int) or k < 1:
+                raise ConfigError(f"--batch-seeds {name}: must be an integer ≥ 1, got {k!r}")
+
+    def batch_for(self, stem: str) -> int:
+        """Seeds per batched training run of config ``stem``."""
+        return int(self.batch_by_config.get(stem, self.batch_seeds))
+
+
+def seed_groups(seed0: int, seeds: int, k: int) -> list[tuple[int, ...]]:
+    """Seeds seed0 … seed0+seeds−1 in runs of ``k``; the remainder comes *first*, so that
+    growing a 1-seed reproduction to 3 seeds with k = 2 keeps the finished seed-0 run
+    (groups (0,), (1, 2))."""
+    rem, s, out = seeds % k, seed0, []
+    if rem:
+        out.append(tuple(range(s, s + rem)))
+        s += rem
+    while s < seed0 + seeds:
+        out.append(tuple(range(s, s + k)))
+        s += k
+    return out
 
 
 def quick_plan(**changes: Any) -> Plan:
@@ -118,7 +144,7 @@ class Job:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def run_name(stem: str, method: str, seed: int, train_params: Mapping[str, Any]) -> str:
+def run_name(stem: str, method: str, seed: int | str, train_params: Mapping[str, Any]) -> str:
     """Run directory name; the hash covers everything but the step budget, so that a longer
     budget resumes the same run (``train(resume=True)``) instead of starting over."""
     keep = {k: v for k, v in train_params.items() if k != "steps"}
@@ -158,23 +184,40 @@ def build_jobs(plan: Plan) -> list[Job]:
                 "gammas": None if plan.audit_gammas is None else list(plan.audit_gammas),
                 "r_gs": None if plan.audit_sweep_rg else [data["reward"]["r_g"]]}))
         for method in METHODS:
-            for seed in range(plan.seed0, plan.seed0 + plan.seeds):
-                steps = int(plan.steps or data["training"]["steps"])
-                tp = {"config": data, "method": method, "seed": seed, "steps": steps}
-                # The values in force, not only the [ddpg] table: a change of DDPGConfig's
-                # defaults must start a new run, not fail to resume an old one.
-                tp["run"] = run_name(stem, method, seed, {**tp, "ddpg": ddpg_values})
-                tid = f"train/{stem}/{method}/s{seed}"
-                jobs.append(Job(tid, "train", tp))
-                jobs.append(Job(f"evaluate/{stem}/{method}/s{seed}", "evaluate", {
-                    "train": tid, "run": tp["run"], "config": data, "method": method,
-                    "seed": seed, "steps": steps, "sets": sets, "horizon": horizon,
-                    "starts": ev["starts"]}, (tid,)))
-                if plan.crossval and certify_api("crossval") is not None:
-                    jobs.append(Job(f"crossval/{stem}/{method}/s{seed}", "crossval", {
-                        "run": tp["run"], "steps": steps, "grid": list(plan.audit_grid),
-                        "bounds": data["workspace"]["bounds"], "horizon": horizon,
-                        "map_size": plan.crossval_map}, (tid,)))
+            for group in seed_groups(plan.seed0, plan.seeds, plan.batch_for(stem)):
+                jobs += _run_jobs(plan, stem, data, ddpg_values, method, group, sets, horizon,
+                                  ev["starts"])
+    return jobs
+
+
+def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
+              group: tuple[int, ...], sets: dict, horizon: int, starts: Any) -> list[Job]:
+    """train (one run for the seeds of ``group``), then evaluate per seed and crossval per run.
+    A one-seed group has exactly the parameters it had before batching existed, so finished
+    one-seed jobs keep their keys."""
+    from ltlcert.reproduce.tasks import certify_api
+
+    seed, label = group[0], "-".join(map(str, (group[0], group[-1]))) if len(group) > 1 else None
+    steps = int(plan.steps or data["training"]["steps"])
+    tp: dict[str, Any] = {"config": data, "method": method, "seed": seed, "steps": steps}
+    if label:
+        tp["n_seeds"] = len(group)
+    # The values in force, not only the [ddpg] table: a change of DDPGConfig's
+    # defaults must start a new run, not fail to resume an old one.
+    tp["run"] = run_name(stem, method, label or seed, {**tp, "ddpg": ddpg_values})
+    tid = f"train/{stem}/{method}/s{label or seed}"
+    jobs = [Job(tid, "train", tp)]
+    for member, s in enumerate(group):
+        ep = {"train": tid, "run": tp["run"], "config": data, "method": method, "seed": s,
+              "steps": steps, "sets": sets, "horizon": horizon, "starts": starts}
+        if label:
+            ep.update(member=member, seed0=seed, n_seeds=len(group))
+        jobs.append(Job(f"evaluate/{stem}/{method}/s{s}", "evaluate", ep, (tid,)))
+    if plan.crossval and certify_api("crossval") is not None:
+        jobs.append(Job(f"crossval/{stem}/{method}/s{label or seed}", "crossval", {
+            "run": tp["run"], "steps": steps, "grid": list(plan.audit_grid),
+            "bounds": data["workspace"]["bounds"], "horizon": horizon,
+            "map_size": plan.crossval_map}, (tid,)))
     return jobs
 
 

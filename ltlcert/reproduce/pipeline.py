@@ -30,7 +30,9 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
             "plan": {"configs": list(plan.configs), "seeds": plan.seeds, "steps": plan.steps,
                      "seed0": plan.seed0, "n_eval": plan.n_eval, "n_tight": plan.n_tight,
                      "horizon": plan.horizon, "grid": list(plan.grid), "ddpg": dict(plan.ddpg),
-                     "audit": plan.audit, "crossval": plan.crossval}}
+                     "audit": plan.audit, "crossval": plan.crossval,
+                     "batch_seeds": {Path(c).stem: plan.batch_for(Path(c).stem)
+                                     for c in plan.configs}}}
 
 
 def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,

@@ -63,29 +63,33 @@ def _evaluate(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     out: dict[str, Any] = {"trained_steps": int(meta["steps"]),
                            "episode_steps": int(meta["episode_steps"])}
     horizon = int(p["horizon"])
+    # A batched run holds several seeds; this job reports member ``m`` (seed p["seed"]).
+    m, seed0 = int(p.get("member", 0)), int(p.get("seed0", p["seed"]))
+    labels = list(range(seed0, seed0 + agent.n_members))
     for name, states in evaluation_states(task.workspace, p["sets"]).items():
-        r = evaluate(agent, task, states=states, horizon=horizon, seeds=[p["seed"]])
-        out[name] = {"success": r.success[0].astype(int).tolist(),
-                     "first_accept": r.first_accept[0].tolist(),
-                     "trapped": r.trapped[0].astype(int).tolist()}
+        r = evaluate(agent, task, states=states, horizon=horizon, seeds=labels)
+        out[name] = {"success": r.success[m].astype(int).tolist(),
+                     "first_accept": r.first_accept[m].tolist(),
+                     "trapped": r.trapped[m].astype(int).tolist()}
     starts = np.asarray(p["starts"], dtype=np.float64).reshape(-1, 3)
     if len(starts):
-        r = evaluate(agent, task, states=starts, horizon=horizon, seeds=[p["seed"]])
+        r = evaluate(agent, task, states=starts, horizon=horizon, seeds=labels)
         # A trace is drawn up to its first accepting edge (the formula is then satisfied).
         out["trajectories"] = [
             {"start": s.tolist(), "success": bool(ok), "first_accept": int(k),
-             "xy": np.round(r.states[0, i, :(k + 2 if k >= 0 else None), :2], 4).tolist()}
-            for i, (s, ok, k) in enumerate(zip(starts, r.success[0], r.first_accept[0]))]
-    out["curves"] = _curve_rows(work / "runs" / p["run"] / "curves.csv")
+             "xy": np.round(r.states[m, i, :(k + 2 if k >= 0 else None), :2], 4).tolist()}
+            for i, (s, ok, k) in enumerate(zip(starts, r.success[m], r.first_accept[m]))]
+    out["curves"] = _curve_rows(work / "runs" / p["run"] / "curves.csv", m)
     return out
 
 
-def _curve_rows(path: Path) -> dict[str, list[float]]:
-    """The run's training curve: env step and normalised reward of each finished episode."""
+def _curve_rows(path: Path, member: int = 0) -> dict[str, list[float]]:
+    """Member ``member``'s training curve: env step and normalised reward of each finished
+    episode."""
     import csv
 
     with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+        rows = [r for r in csv.DictReader(fh) if int(r.get("member", 0)) == member]
     return {"step": [int(r["step"]) for r in rows],
             "normalized_reward": [float(r["normalized_reward"]) for r in rows],
             "success": [int(r["success"]) for r in rows]}
@@ -97,7 +101,7 @@ def _train(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     res = train(config_of(p["config"]), p["method"], int(p["steps"]), int(p["seed"]),
-                work / "runs" / p["run"], resume=True, n_seeds=1)
+                work / "runs" / p["run"], resume=True, n_seeds=int(p.get("n_seeds", 1)))
     return {"run": p["run"], "steps": int(res.steps), "episodes": len(res.curves),
             "wall_s": round(time.perf_counter() - t0, 2)}
 

@@ -67,3 +67,59 @@ def test_bad_graphs_and_plans_are_rejected():
         Plan(seeds=0)
     with pytest.raises(ConfigError, match="no experiments/nosuch.toml"):
         resolve_config("nosuch")
+
+
+def test_seed_groups_put_the_remainder_first():
+    from ltlcert.reproduce.jobs import seed_groups
+
+    assert seed_groups(0, 3, 1) == [(0,), (1,), (2,)]
+    assert seed_groups(0, 3, 2) == [(0,), (1, 2)]
+    assert seed_groups(0, 3, 3) == [(0, 1, 2)]
+    assert seed_groups(5, 4, 3) == [(5,), (6, 7, 8)]
+    assert seed_groups(0, 2, 5) == [(0, 1)]
+    for n in range(1, 9):
+        for k in range(1, 5):
+            flat = [s for g in seed_groups(2, n, k) for s in g]
+            assert flat == list(range(2, 2 + n))
+
+
+def test_batched_seeds_share_one_run_and_keep_one_seed_keys():
+    single = {j.id: j for j in build_jobs(Plan(configs=("example1",), seeds=1))}
+    plan = Plan(configs=("example1", "example2"), seeds=3, batch_seeds=3,
+                batch_by_config={"example1": 2})
+    jobs = {j.id: j for j in build_jobs(plan)}
+    # example1 with K = 2: (0,) keeps the one-seed run's key, (1, 2) is one batched run.
+    for m in ("fixed", "uniform"):
+        for kind in ("train", "evaluate"):
+            jid = f"{kind}/example1/{m}/s0"
+            assert jobs[jid].key == single[jid].key
+        t = jobs[f"train/example1/{m}/s1-2"]
+        assert t.params["n_seeds"] == 2 and t.params["seed"] == 1
+        assert "-s1-2-" in t.params["run"]
+        for member, s in enumerate((1, 2)):
+            e = jobs[f"evaluate/example1/{m}/s{s}"]
+            assert e.deps == (t.id,) and e.params["run"] == t.params["run"]
+            assert (e.params["member"], e.params["seed"], e.params["seed0"]) == (member, s, 1)
+        t3 = jobs[f"train/example2/{m}/s0-2"]
+        assert t3.params["n_seeds"] == 3
+        assert {jobs[f"evaluate/example2/{m}/s{s}"].params["member"] for s in range(3)} == {
+            0, 1, 2}
+    assert not any(j.startswith("train/example1/fixed/s1/") for j in jobs)
+    assert plan.batch_for("example2") == 3 and plan.batch_for("example1") == 2
+    with pytest.raises(ConfigError, match="--batch-seeds example1: must be an integer ≥ 1"):
+        Plan(batch_by_config={"example1": 0})
+
+
+def test_batch_seeds_on_the_command_line():
+    from ltlcert.cli import build_parser
+    from ltlcert.commands.reproduce import command_line, plan_from_args
+
+    args = build_parser().parse_args(["reproduce", "--batch-seeds", "3", "example1=2",
+                                      "experiments/example2.toml=1"])
+    plan = plan_from_args(args)
+    assert plan.batch_seeds == 3 and dict(plan.batch_by_config) == {"example1": 2,
+                                                                    "example2": 1}
+    assert "--batch-seeds 3 example1=2 experiments/example2.toml=1" in command_line(args)
+    bad = build_parser().parse_args(["reproduce", "--batch-seeds", "example1=two"])
+    with pytest.raises(ConfigError, match="--batch-seeds 'example1=two'"):
+        plan_from_args(bad)

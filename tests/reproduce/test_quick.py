@@ -61,3 +61,35 @@ def test_summary_records_the_command(tmp_path):
                                                  "--configs", "example1"])
     assert command_line(args) == ("ltlcert reproduce --quick --seeds 2 --configs example1 "
                                   "--set 'hidden=[8,8]'")
+
+
+def test_batched_seeds_end_to_end(tmp_path, capsys):
+    """Two seeds as one batched run: one train job, one evaluation per member, each the
+    member's own numbers (the same as evaluating that member of the loaded agent)."""
+    import numpy as np
+
+    from ltlcert.config import build_task, load_config
+    from ltlcert.envs.workspace import initial_states
+    from ltlcert.rl.evaluate import evaluate
+    from ltlcert.rl.train import load_agent
+
+    out, work = tmp_path / "out", tmp_path / "work"
+    args = ARGS + ["--seeds", "2", "--batch-seeds", "2", "--out", str(out), "--work", str(work)]
+    assert main(args) == 0
+    assert "0 failed" in capsys.readouterr().out
+    (run,) = [p for p in (work / "runs").iterdir() if "-uniform-" in p.name]
+    assert "-s0-1-" in run.name
+    meta = json.loads((run / "config.json").read_text())
+    assert meta["n_seeds"] == 2
+    s = json.loads((out / "summary.json").read_text())["example2"]["uniform"]
+    assert s["seeds"] == 2 and s["seed_ids"] == [0, 1]
+    agent, _ = load_agent(run)
+    task = build_task(load_config("experiments/example2.toml"))
+    states = initial_states(task.workspace, 4, 0)
+    ref = evaluate(agent, task, states=states, horizon=25).success.astype(int)
+    for member in (0, 1):
+        res = json.loads((work / "jobs" / "evaluate" / "example2" / "uniform" / f"s{member}"
+                          / "result.json").read_text())
+        assert res["eval"]["success"] == ref[member].tolist()
+        rows = np.array(res["curves"]["step"])
+        assert len(rows) and (np.diff(rows) >= 0).all()
