@@ -192,6 +192,13 @@ class EpisodeConfig:
     acceptance round, as the paper's Algorithm 2 ("while V[i] = 1 for some i"); false: run to
     ``max_steps`` with V reset after each round (docs/deviations.md). Evaluation always runs
     the full horizon."""
+    on_regress: str = "ignore"
+    """Training only: what a *regression* edge does — an unmarked edge to a state farther
+    from every pending acceptance set (its Algorithm-1 sweep grows), i.e. progress is lost,
+    as when example 3 enters c after b. "ignore": the paper's R_p (r_n · d); "penalize":
+    pay r_d; "trap": pay r_d and end the episode, like a trap. The paper does the latter in
+    example 3 ("we assign r_d = −10 if this happens"); it also removes the lure cycles of
+    proofs/findings.md F1 from training (docs/deviations.md)."""
 
     def steps_for(self, q_init: str) -> int:
         """The episode length of a method (``max_steps_fixed`` applies to "fixed")."""
@@ -211,13 +218,18 @@ class EpisodeConfig:
 
         q = _choice(f"{key}.q_init", d.get("q_init", "uniform"), tuple(sorted(Q_INIT_STRATEGIES)))
         end = _bool(f"{key}.end_on_acceptance", d.get("end_on_acceptance", True))
-        return cls(n, nf, q, end)
+        from ltlcert.envs.product_env import REGRESS_MODES
+
+        reg = _choice(f"{key}.on_regress", d.get("on_regress", "ignore"), REGRESS_MODES)
+        return cls(n, nf, q, end, reg)
 
     def to_dict(self) -> dict:
         out = {"max_steps": self.max_steps, "q_init": self.q_init,
                "end_on_acceptance": self.end_on_acceptance}
         if self.max_steps_fixed is not None:
             out["max_steps_fixed"] = self.max_steps_fixed
+        if self.on_regress != "ignore":   # absent when default: older runs keep their keys
+            out["on_regress"] = self.on_regress
         return out
 
 
@@ -272,7 +284,8 @@ _SECTIONS = {"task": TaskConfig, "workspace": WorkspaceConfig, "reward": RewardC
              "evaluation": EvaluationConfig}
 _TOP_KEYS = ("name", "description", *_SECTIONS, "ddpg")
 _SUBKEYS = {"workspace": ("bounds", "regions"), "task": ("formula", "max_states"),
-            "episode": ("max_steps", "max_steps_fixed", "q_init", "end_on_acceptance"),
+            "episode": ("max_steps", "max_steps_fixed", "q_init", "end_on_acceptance",
+                        "on_regress"),
             "evaluation": ("n_initial", "horizon", "seed", "starts")}
 
 

@@ -162,3 +162,17 @@ def test_bad_toml_and_frozen(tmp_path):
     assert isinstance(cfg, ExperimentConfig)
     with pytest.raises(AttributeError):
         cfg.reward.r_g = 1.0
+
+
+def test_on_regress_is_validated_and_kept_out_of_default_dicts():
+    import pytest
+
+    from ltlcert.config import load_config
+    from ltlcert.errors import ConfigError
+
+    cfg = load_config("experiments/example3_case1.toml")
+    assert cfg.episode.on_regress == "trap" and cfg.to_dict()["episode"]["on_regress"] == "trap"
+    # The default is not written, so configs (and job keys) from before the key stay the same.
+    assert "on_regress" not in load_config("experiments/example1.toml").to_dict()["episode"]
+    with pytest.raises(ConfigError, match="episode.on_regress"):
+        load_config("experiments/example1.toml", {"episode.on_regress": "halt"})

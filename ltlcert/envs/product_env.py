@@ -20,6 +20,10 @@ mask, full = 2**m − 1 at episode start). One step with action a:
    the reset to full): the paper's Algorithm 2 runs an episode "while V[i] = 1 for some i"
    (docs/deviations.md). The step's reward is unchanged (r_g: that edge is marked).
    The default False keeps the infinite-run semantics (evaluation, cross-validation).
+   ``on_regress`` (training only, default "ignore"): a *regression* edge — unmarked, not
+   accepting, not into a trap, and to a state whose sweep (Algorithm 1's distance to F_i,
+   −1 = never as +∞) is larger for every set i still pending in V — pays r_d ("penalize")
+   and also terminates ("trap"), as the paper does for entering c after b in example 3.
    Finished environments reset at once (auto-reset); ``info["final_obs"]`` holds their true
    next observation.
 
@@ -83,6 +87,24 @@ _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
 _GOLD = np.uint64(0x9E3779B97F4A7C15)
 
 
+REGRESS_MODES = ("ignore", "penalize", "trap")
+
+
+def regression_edges(nxt: np.ndarray, marked: np.ndarray, acc: np.ndarray, trap: np.ndarray,
+                     sweep: np.ndarray) -> np.ndarray:
+    """[V, q, σ] bool: the edge (q, σ) loses progress under V — it is unmarked, not
+    accepting, not into a trap, and sweep[i, q'] > sweep[i, q] for every bit i set in V
+    (sweep −1, "never", counts as +∞)."""
+    m, n_q = sweep.shape
+    rank = np.where(sweep < 0, np.iinfo(np.int64).max, sweep).astype(np.int64)   # (m, q)
+    farther = rank[:, nxt] > rank[:, :, None]                  # (m, q, σ)
+    bits = (np.arange(1 << m)[:, None] >> np.arange(m)) & 1    # (V, m)
+    pending = bits.astype(bool)[:, :, None, None]              # (V, m, 1, 1)
+    every = np.where(pending, farther[None], True).all(axis=1)  # (V, q, σ)
+    every &= bits.any(axis=1)[:, None, None]
+    return every & ~marked & ~acc[None] & ~trap[nxt][None]
+
+
 def _mix(x: np.ndarray) -> np.ndarray:
     """The SplitMix64 finaliser (a bijection of uint64 with good avalanche)."""
     x = x ^ (x >> np.uint64(30))
@@ -117,11 +139,13 @@ class ProductEnv:
     auto_reset : bool — reset finished environments inside ``step`` (default True).
     end_on_acceptance : bool — terminate on completing an acceptance round (Algorithm 2);
         default False (infinite-run semantics).
+    on_regress : {"ignore", "penalize", "trap"} — what a regression edge does (see above).
     """
 
     def __init__(self, task: Task, n_envs: int, *, q_init: str = "uniform",
                  max_steps: int = 200, seed: int = 0, distance_from: str = "s",
-                 auto_reset: bool = True, end_on_acceptance: bool = False):
+                 auto_reset: bool = True, end_on_acceptance: bool = False,
+                 on_regress: str = "ignore"):
         if int(n_envs) < 1:
             raise EnvError(f"n_envs must be ≥ 1, got {n_envs}")
         if q_init not in Q_INIT_STRATEGIES:
@@ -131,10 +155,13 @@ class ProductEnv:
             raise EnvError(f"distance_from must be 's' or 's_next', got {distance_from!r}")
         if int(max_steps) < 1:
             raise EnvError(f"max_steps must be ≥ 1, got {max_steps}")
+        if on_regress not in REGRESS_MODES:
+            raise EnvError(f"on_regress must be one of {REGRESS_MODES}, got {on_regress!r}")
         self.task, self.n_envs = task, int(n_envs)
         self.q_init, self.max_steps, self.seed = q_init, int(max_steps), int(seed)
         self.distance_from, self.auto_reset = distance_from, bool(auto_reset)
         self.end_on_acceptance = bool(end_on_acceptance)
+        self.on_regress = on_regress
         self._compile(task)
         self.obs_dim = 4 + self.n_q + self.m
         self.act_dim = 2
@@ -152,6 +179,8 @@ class ProductEnv:
         self._marked = np.asarray(ann.marked(), dtype=bool)
         self._next_v = np.asarray(ann.next_v(), dtype=np.int64)
         self._trap = np.asarray(ann.trap, dtype=bool)
+        self._regress = regression_edges(self._next, self._marked, self._acc, self._trap,
+                                         np.asarray(ann.sweep))
         idx = ws._ap_indices(aps)
         self._ap_lo, self._ap_hi = ws._lo[idx][None], ws._hi[idx][None]  # (1, k, 2)
         self._weights = np.int64(1) << np.arange(len(aps), dtype=np.int64)
@@ -281,17 +310,20 @@ class ProductEnv:
         trap = self._trap[q2]
         xy = s[:, :2] if self.distance_from == "s" else s2[:, :2]
         dist = self.distance_to_e(xy, q, v)
-        reward = np.where(trap, task.r_d, np.where(marked, task.r_g, task.r_n * dist))
+        regress = self._regress[v, q, sigma]
+        penalty = trap | (regress & (self.on_regress != "ignore"))
+        reward = np.where(penalty, task.r_d, np.where(marked, task.r_g, task.r_n * dist))
         v2 = self._next_v[v, q, sigma]
         # V would become all zeros (next_v has already reset it to full): a round is done.
         round_done = (v & ~self._acc_bits[q, sigma]) == 0
         self.t = self.t + 1
-        terminated = trap | (round_done & self.end_on_acceptance)
+        terminated = (trap | (round_done & self.end_on_acceptance)
+                      | (regress & (self.on_regress == "trap")))
         truncated = (self.t >= self.max_steps) & ~terminated
         final_obs = self._obs(s2, q2, v2)
         info = {"final_obs": final_obs, "accepting": self._acc[q, sigma], "q": q2, "v": v2,
                 "state": s2, "label": sigma, "marked": marked, "trap": trap,
-                "round": round_done, "distance": dist, "episode_step": self.t.copy()}
+                "round": round_done, "regress": regress, "distance": dist, "episode_step": self.t.copy()}
         self.state, self.q, self.v = s2, q2, v2
         done = terminated | truncated
         info["reset"] = done if self.auto_reset else np.zeros_like(done)

@@ -164,7 +164,8 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
     task = build_task(cfg)
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
                      seed=seed, distance_from=cfg.reward.distance_from,
-                     end_on_acceptance=cfg.episode.end_on_acceptance)
+                     end_on_acceptance=cfg.episode.end_on_acceptance,
+                     on_regress=cfg.episode.on_regress)
     agent = DDPG(env.obs_dim, env.act_dim, dcfg, n_members=n_seeds, seed=seed)
     buffer = ReplayBuffer(n_seeds, min(dcfg.buffer_size, steps), env.obs_dim, env.act_dim)
     return dcfg, task, env, agent, buffer

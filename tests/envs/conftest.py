@@ -27,6 +27,7 @@ class HandAnnotated:
         self.trap = np.asarray(trap, bool)
         n_eps = len(ldba.eps_edges())
         self.b_eps = np.zeros((ldba.n_acc, n_eps), bool) if b_eps is None else np.asarray(b_eps)
+        self.sweep = _sweep(ldba, self.letters)
 
     def marked(self):
         m = self.ldba.n_acc
@@ -47,6 +48,49 @@ class HandAnnotated:
     def e_cubes(self, q, v):
         full = (1 << len(self.ldba.aps)) - 1
         return [(int(s), full & ~int(s)) for s in np.flatnonzero(self.e_letters()[v, q])]
+
+
+def _sweep(ldba, letters):
+    """Algorithm 1's sweep by plain breadth-first search: 0 where q has an F_i edge on a
+    realizable letter, k where q has a realizable edge to a state of sweep k − 1, −1 never."""
+    m, n = ldba.n_acc, ldba.n_states
+    out = np.full((m, n), -1)
+    for i in range(m):
+        level = {q for q in range(n) if any(ldba.acc[i, q, s] for s in np.flatnonzero(letters))}
+        k = 0
+        while level:
+            for q in level:
+                out[i, q] = k
+            k += 1
+            level = {q for q in range(n) if out[i, q] < 0 and any(
+                out[i, ldba.next[q, s]] >= 0 for s in np.flatnonzero(letters))}
+    return out
+
+
+def phi3_hand(ws):
+    """F(a & F d) | F(b & (!c U d)) over (a, b, c, d), regions disjoint (example 3 case 1):
+    0 --a--> 1 ("F d"), 0 --b--> 2 ("!c U d, or start again"), 1, 2 --d--> 3 (accepting
+    sink); 2 --c--> 0 loses the b-branch (a regression: sweep 1 → 2)."""
+    A, B, C, D = 1, 2, 4, 8
+
+    def step(q, s):
+        if q == 3 or s & D and q in (1, 2) or s & D and s & (A | B):
+            return 3
+        if s & A and q in (0, 2):
+            return 1
+        if q == 0:
+            return 2 if s & B and not s & C else 0
+        if q == 2 and s & C:
+            return 0
+        return q
+    nxt = _table(4, 4, step)
+    acc = np.zeros((1, 4, 16), bool)
+    acc[0, 3, :] = True
+    ldba = LDBA(("a", "b", "c", "d"), 0, nxt, acc, ((),) * 4, np.ones(4, bool))
+    check_ldba(ldba)
+    b = acc.copy()
+    b[0, 0, [A, B]] = b[0, 1, D] = b[0, 2, D] = True
+    return HandAnnotated(ldba, b, np.zeros(4, bool), ws.realizable_letters("abcd"))
 
 
 def _table(n, k, fn):
@@ -118,6 +162,9 @@ def hand():
         if name in ("until1", "until2"):
             ws = Workspace((-5, 5, -5, 5), EX3_CASE1 if name == "until1" else EX3_CASE2)
             return ws, until_hand(ws)
+        if name == "phi3":
+            ws = Workspace((-5, 5, -5, 5), EX3_CASE1)
+            return ws, phi3_hand(ws)
         if name == "fga":
             ws = Workspace((-5, 5, -5, 5), {"a": (1, 4, 1, 4), "b": (-4, -3, -4, -3)})
             return ws, fga_hand(ws)

@@ -163,6 +163,44 @@ def test_termination_on_trap_example3_case2(hand, q_init):
     assert not np.array_equal(obs, info["final_obs"])
 
 
+@pytest.mark.parametrize("mode", ["ignore", "penalize", "trap"])
+def test_regression_example3_case1(hand, mode):
+    """b then c: the b-branch is lost and the automaton is back in q0 (no trap). The paper
+    pays r_d there ("penalize"), and ends the episode like a trap ("trap")."""
+    env = make_env(hand, "phi3", on_regress=mode)
+    assert env.task.annotated.sweep.tolist() == [[2, 1, 1, 0]]
+    put(env, (-3.5, 1.5))                                  # b at q0: marked → r_g
+    _, r, term, _, info = env.step(STOP)
+    assert r[0] == R_G and info["q"][0] == 2 and not info["regress"][0] and not term[0]
+    put(env, (0.0, 0.0))                                   # c at q2: back to q0
+    _, r, term, _, info = env.step(STOP)
+    assert info["q"][0] == 0 and info["regress"][0] and not info["trap"][0]
+    d_to_d = math.hypot(3.0, 1.5)                          # E(q2) = d
+    assert r[0] == {"ignore": pytest.approx(R_N * d_to_d), "penalize": R_D, "trap": R_D}[mode]
+    assert term[0] == (mode == "trap")
+    if mode != "trap":
+        put(env, (-3.5, -2.5))                             # a at q0: progress, no regression
+        _, r, term, _, info = env.step(STOP)
+        assert r[0] == R_G and info["q"][0] == 1 and not info["regress"][0]
+
+
+def test_regression_edges_of_the_paper_configs():
+    """Only example 3 loses progress (c after b); examples 1 and 2 are chains."""
+    from ltlcert.config import build_task, load_config
+
+    found = {}
+    for name in ("example1", "example2", "example3_case1"):
+        env = ProductEnv(build_task(load_config(f"experiments/{name}.toml")), 1)
+        letters = np.asarray(env.task.annotated.letters)
+        found[name] = {(int(q), int(env._next[q, s])) for _, q, s in np.argwhere(env._regress)
+                       if letters[s]}
+        assert not (env._regress & env._marked).any()
+    assert found["example1"] == found["example2"] == set()
+    assert len(found["example3_case1"]) == 1
+    with pytest.raises(EnvError, match="on_regress must be one of"):
+        ProductEnv(env.task, 1, on_regress="stop")
+
+
 def test_until_case1_reaches_d_and_truncates(hand):
     env = make_env(hand, "until1", max_steps=3)
     put(env, (3.5, 2.0))                                   # in d
