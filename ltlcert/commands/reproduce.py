@@ -73,6 +73,9 @@ def register(subparsers) -> None:
     p.add_argument("--no-audit", action="store_true", help="skip the theorem audit")
     p.add_argument("--no-crossval", action="store_true", help="skip the cross-validation")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--report-only", action="store_true",
+                   help="run nothing: write the tables, figures and summary.json from the "
+                        "jobs that have finished (the others are listed as not run)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the job graph (and which jobs are done) and exit")
     p.set_defaults(func=run)
@@ -123,7 +126,7 @@ def _batching(items: list[str]) -> dict:
 def command_line(args: argparse.Namespace) -> str:
     """The command that reproduces this run (its non-default options, canonical order)."""
     parts = ["ltlcert reproduce"]
-    for flag in ("quick", "no_audit", "no_crossval", "no_figures"):
+    for flag in ("quick", "no_audit", "no_crossval", "no_figures", "report_only"):
         if getattr(args, flag):
             parts.append("--" + flag.replace("_", "-"))
     for name in ("seeds", "seed0", "steps", "jobs", "backend", "ray_address", "out", "work",
@@ -162,7 +165,8 @@ def run(args: argparse.Namespace) -> int:
     log = lambda msg: print(f"[reproduce] {msg}", file=sys.stderr, flush=True)  # noqa: E731
     summary, rep = reproduce(plan, out, work, backend=args.backend, n_jobs=n_jobs,
                              address=args.ray_address, figures=not args.no_figures,
-                             command=command_line(args), log=log)
+                             command=command_line(args), log=log,
+                             report_only=args.report_only)
     label = None if not summary else next(iter(next(iter(summary.values())).values())
                                           ).get("label")
     print(console_table(summary, label))
@@ -174,4 +178,8 @@ def run(args: argparse.Namespace) -> int:
     # The audit and the cross-validation are extras of the report: their failures are
     # printed above but only a missing training, evaluation or abstraction fails the run.
     core = [j for j in [*rep.failed, *rep.blocked] if j.split("/")[0] not in OPTIONAL_KINDS]
+    if args.report_only:
+        if rep.blocked:
+            print(f"report only: {len(rep.blocked)} job(s) not finished, left out of the tables")
+        return 0
     return 1 if core else 0

@@ -38,18 +38,27 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
 def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
               backend: str = "process", n_jobs: int = 1, address: str | None = None,
               limit: int | None = None, command: str | None = None, figures: bool = True,
-              log: Callable[[str], None] | None = None) -> tuple[dict[str, Any], RunReport]:
+              log: Callable[[str], None] | None = None, report_only: bool = False
+              ) -> tuple[dict[str, Any], RunReport]:
     """Run the reproduction of ``plan`` and write its report into ``out``.
 
     Jobs and training runs live in ``work`` (checkpoints: not for committing); finished jobs
     there are skipped. ``n_jobs == 1`` runs the jobs in this process. Returns the summary
-    (``summary.json``) and the :class:`RunReport` of this invocation.
+    (``summary.json``) and the :class:`RunReport` of this invocation. ``report_only`` runs
+    nothing and reports the finished jobs (the unfinished ones are listed as blocked).
     """
     jobs = build_jobs(plan)
     meta = run_meta(plan, command)   # the commit the run started from
     be = "inline" if n_jobs == 1 and backend == "process" else backend
-    rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address, limit=limit,
-                   log=log)
+    if report_only:
+        from ltlcert.reproduce.runner import is_done
+
+        rep = RunReport(skipped=[j.id for j in jobs if is_done(Path(work), j)],
+                        blocked=[j.id for j in jobs if not is_done(Path(work), j)])
+    else:
+        rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
+                       limit=limit, log=log)
+    meta["report_only"] = report_only
     meta["jobs"] = {"total": len(jobs), "ran": len(rep.ran), "skipped": len(rep.skipped),
                     "failed": rep.failed, "blocked": rep.blocked}
     summary = write_report(jobs, Path(work), Path(out), meta, figures=figures)

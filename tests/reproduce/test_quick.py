@@ -29,6 +29,17 @@ def test_quick_run_end_to_end(tmp_path, capsys):
             for p in (work / "runs").iterdir()}
     assert runs["fixed"]["episode_steps"] == 600 and runs["uniform"]["episode_steps"] == 200
 
+    # --report-only with more seeds: runs nothing, reports the one finished seed.
+    rep_out = tmp_path / "rep"
+    assert main(ARGS + ["--seeds", "2", "--report-only", "--out", str(rep_out),
+                        "--work", str(work)]) == 0
+    text = capsys.readouterr().out
+    assert "0 ran" in text and "not finished, left out of the tables" in text
+    r = json.loads((rep_out / "summary.json").read_text())["example2"]["fixed"]
+    assert r["seeds"] == 1 and r["success_mean"] == e["success_mean"]
+    assert not (work / "runs" / "example2-fixed-s1").exists()
+    assert len(list((work / "runs").iterdir())) == 2
+
     # Started again: nothing left to do, same summary.
     assert main(ARGS + ["--out", str(out), "--work", str(work)]) == 0
     assert "0 ran, 5 already done" in capsys.readouterr().out
