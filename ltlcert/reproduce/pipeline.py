@@ -35,6 +35,23 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
                                      for c in plan.configs}}}
 
 
+def _finished_label(plan: Plan, jobs, work: Path) -> str | None:
+    """The budget label of what has *finished*: the fewest evaluated seeds of any
+    (config, method) and the configs with results, so that a report of an incomplete plan
+    (a failure, ``--report-only``) never reads as the paper's full budget."""
+    from ltlcert.reproduce.jobs import METHODS
+    from ltlcert.reproduce.runner import is_done
+
+    stems = list(dict.fromkeys(j.id.split("/")[1] for j in jobs if j.kind == "evaluate"))
+    count = {(s, m): 0 for s in stems for m in METHODS}
+    for j in jobs:
+        if j.kind == "evaluate" and is_done(work, j):
+            count[j.id.split("/")[1], j.id.split("/")[2]] += 1
+    seeds = min(count.values(), default=0)
+    configs = len({s for (s, _), n in count.items() if n})
+    return run_label(plan.quick, plan.steps or 1_000_000, seeds, configs)
+
+
 def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
               backend: str = "process", n_jobs: int = 1, address: str | None = None,
               limit: int | None = None, command: str | None = None, figures: bool = True,
@@ -59,6 +76,7 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
         rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
     meta["report_only"] = report_only
+    meta["label"] = _finished_label(plan, jobs, Path(work))
     meta["jobs"] = {"total": len(jobs), "ran": len(rep.ran), "skipped": len(rep.skipped),
                     "failed": rep.failed, "blocked": rep.blocked}
     summary = write_report(jobs, Path(work), Path(out), meta, figures=figures)

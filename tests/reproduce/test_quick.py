@@ -37,6 +37,7 @@ def test_quick_run_end_to_end(tmp_path, capsys):
     assert "0 ran" in text and "not finished, left out of the tables" in text
     r = json.loads((rep_out / "summary.json").read_text())["example2"]["fixed"]
     assert r["seeds"] == 1 and r["success_mean"] == e["success_mean"]
+    assert r["label"].startswith("QUICK RUN")
     assert not (work / "runs" / "example2-fixed-s1").exists()
     assert len(list((work / "runs").iterdir())) == 2
 

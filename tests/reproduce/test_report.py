@@ -128,3 +128,26 @@ def test_audit_numbers_per_r_g():
 
     assert _per_rg({"50.0": 0.974235, "500.0": None}) == "r_g 50: 0.9742; r_g 500: –"
     assert _per_rg(None) == "–"
+
+
+def test_label_counts_finished_seeds_not_planned_ones(tmp_path):
+    """A full-budget plan whose seeds have not all finished is labelled REDUCED."""
+    from ltlcert.reproduce.jobs import Plan, build_jobs
+    from ltlcert.reproduce.pipeline import _finished_label
+    from ltlcert.reproduce.runner import _atomic_json, job_dir
+
+    def mark_done(work, job):
+        _atomic_json(job_dir(work, job.id) / "result.json", {})
+        _atomic_json(job_dir(work, job.id) / "done.json", {"key": job.key})
+
+    plan = Plan(seeds=3)
+    jobs = build_jobs(plan)
+    assert _finished_label(plan, jobs, tmp_path).startswith("REDUCED RUN — 1,000,000 steps × 0")
+    for j in jobs:
+        if j.kind == "evaluate" and not j.id.endswith("/s2"):
+            mark_done(tmp_path, j)
+    assert "× 2 seed(s) × 4 config(s)" in _finished_label(plan, jobs, tmp_path)
+    for j in jobs:
+        if j.kind == "evaluate":
+            mark_done(tmp_path, j)
+    assert _finished_label(plan, jobs, tmp_path) is None
