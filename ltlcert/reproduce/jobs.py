@@ -32,11 +32,13 @@ __all__ = ["Plan", "Job", "build_jobs", "PAPER_SUCCESS", "PAPER_CONFIGS", "METHO
 
 METHODS = ("fixed", "uniform")
 #: Success rates of the paper (30 initial states): standard method (fixed q_0) and ours.
+#: Its percentages are k/30 rounded (76.7% = 23/30), so they are kept as the exact fractions:
+#: 23/30 successes meets the paper's "76.7%".
 PAPER_SUCCESS: dict[str, dict[str, float]] = {
-    "example1": {"fixed": 0.767, "uniform": 0.833},
-    "example2": {"fixed": 0.133, "uniform": 0.633},
-    "example3_case1": {"fixed": 0.10, "uniform": 0.633},
-    "example3_case2": {"fixed": 0.067, "uniform": 0.60},
+    "example1": {"fixed": 23 / 30, "uniform": 25 / 30},
+    "example2": {"fixed": 4 / 30, "uniform": 19 / 30},
+    "example3_case1": {"fixed": 3 / 30, "uniform": 19 / 30},
+    "example3_case2": {"fixed": 2 / 30, "uniform": 18 / 30},
 }
 PAPER_CONFIGS = tuple(PAPER_SUCCESS)
 QUICK_LABEL = "QUICK RUN — reduced budget, not the paper's numbers"

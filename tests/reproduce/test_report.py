@@ -60,7 +60,7 @@ def test_summary_schema_and_numbers(tmp_path):
             assert isinstance(e[key], typ), key
         assert e["seeds"] == 2 and e["steps"] == 1000 and e["episode_steps"] == 200
         assert e["satisfiable_fraction"] == pytest.approx(29 / 30)
-        assert e["paper_success"] == {"fixed": 0.767, "uniform": 0.833}[m]
+        assert e["paper_success"] == {"fixed": 23 / 30, "uniform": 25 / 30}[m]
         assert e["quick"] is False and e["command"] == "ltlcert reproduce"
     f, u = s["example1"]["fixed"], s["example1"]["uniform"]
     assert f["success_per_seed"] == [0.5, 0.7]

@@ -1,0 +1,63 @@
+"""Print the README's results table from ``experiments/results/summary.json``.
+
+    python experiments/scripts/readme_table.py [SUMMARY_JSON]
+
+One row per (config, method): the paper's rate, ours on the 30 evaluation states (mean ± std
+over seeds, per seed, pooled 95% Clopper–Pearson interval), on the 1,000-state set, the
+satisfiable fraction (abstraction) and success among the satisfiable states, and the gap
+ours − standard (Newcombe interval, pooled).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
+
+
+def pct(x: float) -> str:
+    return f"{100 * x:.1f}"
+
+
+def rows(summary: dict) -> list[str]:
+    out = ["| config | method | paper | 30 states: mean ± std (per seed) [pooled 95% CI] | "
+           "1,000 states [95% CI] | satisfiable (30 / 1,000) | success / satisfiable (30) | "
+           "seeds |",
+           "|---|---|---|---|---|---|---|---|"]
+    for stem, by in summary.items():
+        for method in ("fixed", "uniform"):
+            e = by[method]
+            if not e.get("seeds"):
+                out.append(f"| {stem} | {NAMES[method]} | – | not run | | | | 0 |")
+                continue
+            lo, hi = e["success_ci_pooled"]
+            l2, h2 = e["success_1000_ci_pooled"]
+            per = ", ".join(pct(x) for x in e["success_per_seed"])
+            paper = "–" if e["paper_success"] is None else f"{pct(e['paper_success'])}%"
+            mark = " ✓" if e.get("meets_paper") else " ✗" if "meets_paper" in e else ""
+            out.append(
+                f"| {stem} | {NAMES[method]} | {paper} | **{pct(e['success_mean'])} ± "
+                f"{pct(e['success_std'])}%**{mark} ({per}) [{pct(lo)}, {pct(hi)}] | "
+                f"{pct(e['success_1000_mean'])}% [{pct(l2)}, {pct(h2)}] | "
+                f"{pct(e['satisfiable_fraction'])}% / {pct(e['satisfiable_fraction_1000'])}% | "
+                f"{pct(e['success_over_satisfiable_mean'])}% | {e['seeds']} |")
+        u = by["uniform"]
+        if "gap_vs_fixed" in u:
+            g, g2 = u["gap_vs_fixed"], u["gap_vs_fixed_1000"]
+            out.append(f"| {stem} | gap ours − standard | | {pct(g['difference'])} pp "
+                       f"[{pct(g['ci'][0])}, {pct(g['ci'][1])}] | {pct(g2['difference'])} pp "
+                       f"[{pct(g2['ci'][0])}, {pct(g2['ci'][1])}] | | | |")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    path = argv[0] if argv else "experiments/results/summary.json"
+    with open(path) as fh:
+        print("\n".join(rows(json.load(fh))))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
