@@ -323,7 +323,8 @@ class ProductEnv:
         final_obs = self._obs(s2, q2, v2)
         info = {"final_obs": final_obs, "accepting": self._acc[q, sigma], "q": q2, "v": v2,
                 "state": s2, "label": sigma, "marked": marked, "trap": trap,
-                "round": round_done, "regress": regress, "distance": dist, "episode_step": self.t.copy()}
+                "round": round_done, "regress": regress, "distance": dist,
+                "episode_step": self.t.copy()}
         self.state, self.q, self.v = s2, q2, v2
         done = terminated | truncated
         info["reset"] = done if self.auto_reset else np.zeros_like(done)

@@ -70,8 +70,9 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     if report_only:
         from ltlcert.reproduce.runner import is_done
 
-        rep = RunReport(skipped=[j.id for j in jobs if is_done(Path(work), j)],
-                        blocked=[j.id for j in jobs if not is_done(Path(work), j)])
+        done = {j.id for j in jobs if is_done(Path(work), j)}
+        rep = RunReport(skipped=[j.id for j in jobs if j.id in done],
+                        blocked=[j.id for j in jobs if j.id not in done])
     else:
         rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
