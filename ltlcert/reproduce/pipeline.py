@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ltlcert.reproduce.jobs import Plan, build_jobs
-from ltlcert.reproduce.report import run_label, write_report
+from ltlcert.reproduce.report import finished_evaluations, run_label, write_report
 from ltlcert.reproduce.runner import RunReport, run_jobs
 
 __all__ = ["reproduce", "run_meta"]
@@ -39,16 +39,9 @@ def _finished_label(plan: Plan, jobs, work: Path) -> str | None:
     """The budget label of what has *finished*: the fewest evaluated seeds of any
     (config, method) and the configs with results, so that a report of an incomplete plan
     (a failure, ``--report-only``) never reads as the paper's full budget."""
-    from ltlcert.reproduce.jobs import METHODS
-    from ltlcert.reproduce.runner import is_done
-
-    stems = list(dict.fromkeys(j.id.split("/")[1] for j in jobs if j.kind == "evaluate"))
-    count = {(s, m): 0 for s in stems for m in METHODS}
-    for j in jobs:
-        if j.kind == "evaluate" and is_done(work, j):
-            count[j.id.split("/")[1], j.id.split("/")[2]] += 1
+    count = {pair: len(evals) for pair, evals in finished_evaluations(jobs, work).items()}
     seeds = min(count.values(), default=0)
-    configs = len({s for (s, _), n in count.items() if n})
+    configs = len({stem for (stem, _), n in count.items() if n})
     return run_label(plan.quick, plan.steps or 1_000_000, seeds, configs)
 
 

@@ -26,7 +26,7 @@ from ltlcert.reproduce.runner import is_done, load_result
 from ltlcert.reproduce.stats import clopper_pearson, mean_std, newcombe_difference
 from ltlcert.rl.train import atomic_write_text
 
-__all__ = ["summarize", "markdown_tables", "write_report", "format_table", "console_table",
+__all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table", "console_table",
            "run_label"]
 
 METHOD_NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
@@ -54,10 +54,24 @@ def run_label(quick: bool, steps: int, seeds: int, configs: int) -> str | None:
     return None
 
 
+def finished_evaluations(jobs: Sequence[Job], work: Path) -> dict[tuple[str, str], list[Job]]:
+    """The finished ``evaluate`` jobs of every (config stem, method) of the graph, by seed
+    (empty lists for the pairs with none)."""
+    out: dict[tuple[str, str], list[Job]] = {
+        (j.id.split("/")[1], m): [] for j in jobs if j.kind == "evaluate" for m in METHODS}
+    for j in jobs:
+        if j.kind == "evaluate" and is_done(work, j):
+            out[j.id.split("/")[1], j.id.split("/")[2]].append(j)
+    for evals in out.values():
+        evals.sort(key=lambda j: j.params["seed"])
+    return out
+
+
 def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[str, Any]:
     """``summary.json``: {config stem: {method: numbers}} (see the module docstring)."""
     work = Path(work)
     done = {j.id: j for j in jobs if is_done(work, j)}
+    evaluations = finished_evaluations(jobs, work)
     stems = list(dict.fromkeys(j.id.split("/")[1] for j in jobs))
     out: dict[str, Any] = {}
     for stem in stems:
@@ -65,12 +79,8 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
         audit = load_result(work, f"audit/{stem}") if f"audit/{stem}" in done else None
         out[stem] = {}
         for method in METHODS:
-            evals = sorted((j for j in done.values()
-                            if j.kind == "evaluate" and j.id.startswith(f"evaluate/{stem}/"
-                                                                        f"{method}/")),
-                           key=lambda j: j.params["seed"])
-            out[stem][method] = _method_entry(stem, method, evals, work, sat, audit, done,
-                                              meta)
+            out[stem][method] = _method_entry(stem, method, evaluations.get((stem, method), []),
+                                              work, sat, audit, done, meta)
         if out[stem]["uniform"]["seeds"] and out[stem]["fixed"]["seeds"]:
             u, f = out[stem]["uniform"], out[stem]["fixed"]
             for pre in ("success", "success_1000"):

@@ -63,22 +63,22 @@ def _evaluate(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     out: dict[str, Any] = {"trained_steps": int(meta["steps"]),
                            "episode_steps": int(meta["episode_steps"])}
     horizon = int(p["horizon"])
-    # A batched run holds several seeds; this job reports member ``m`` (seed p["seed"]).
-    m, seed0 = int(p.get("member", 0)), int(p.get("seed0", p["seed"]))
-    labels = list(range(seed0, seed0 + agent.n_members))
+    # A batched run holds several seeds; this job evaluates member ``m`` (seed p["seed"]) alone.
+    m = int(p.get("member", 0))
+    agent, labels = agent.member(m), [int(p["seed"])]
     for name, states in evaluation_states(task.workspace, p["sets"]).items():
         r = evaluate(agent, task, states=states, horizon=horizon, seeds=labels)
-        out[name] = {"success": r.success[m].astype(int).tolist(),
-                     "first_accept": r.first_accept[m].tolist(),
-                     "trapped": r.trapped[m].astype(int).tolist()}
+        out[name] = {"success": r.success[0].astype(int).tolist(),
+                     "first_accept": r.first_accept[0].tolist(),
+                     "trapped": r.trapped[0].astype(int).tolist()}
     starts = np.asarray(p["starts"], dtype=np.float64).reshape(-1, 3)
     if len(starts):
         r = evaluate(agent, task, states=starts, horizon=horizon, seeds=labels)
         # A trace is drawn up to its first accepting edge (the formula is then satisfied).
         out["trajectories"] = [
             {"start": s.tolist(), "success": bool(ok), "first_accept": int(k),
-             "xy": np.round(r.states[m, i, :(k + 2 if k >= 0 else None), :2], 4).tolist()}
-            for i, (s, ok, k) in enumerate(zip(starts, r.success[m], r.first_accept[m]))]
+             "xy": np.round(r.states[0, i, :(k + 2 if k >= 0 else None), :2], 4).tolist()}
+            for i, (s, ok, k) in enumerate(zip(starts, r.success[0], r.first_accept[0]))]
     out["curves"] = _curve_rows(work / "runs" / p["run"] / "curves.csv", m)
     return out
 

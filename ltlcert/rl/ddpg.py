@@ -360,6 +360,29 @@ class DDPG:
         return {"critic_loss": (td * td).mean(dim=1), "actor_loss": -q_pi.mean(dim=(1, 2)),
                 "q": q.mean(dim=1)}
 
+    def member(self, k: int) -> "DDPG":
+        """Member ``k`` alone, as a one-member DDPG (a copy: networks, targets and Adam
+        moments), for evaluating one seed of a batched run without rolling out the others."""
+        if not 0 <= k < self.n_members:
+            raise ValueError(f"member {k} out of range 0..{self.n_members - 1}")
+        one = DDPG(self.obs_dim, self.act_dim, self.cfg, n_members=1, seed=self.seed + k)
+        S = self.n_members
+        with torch.no_grad():
+            for src, dst in ((self._actors, one._actors), (self._critics, one._critics)):
+                for a, b in zip(src.tensors(), dst.tensors()):
+                    b[0].copy_(a[k])            # online member k
+                    b[1].copy_(a[S + k])        # its target
+            for net, opt, net1, opt1 in ((self.actor, self.actor_opt, one.actor, one.actor_opt),
+                                         (self.critic, self.critic_opt, one.critic,
+                                          one.critic_opt)):
+                for name in ("exp_avg", "exp_avg_sq"):
+                    w, b = net.views(getattr(opt, name))
+                    w1, b1 = net1.views(getattr(opt1, name))
+                    for a, c in zip(w + b, w1 + b1):
+                        c[0].copy_(a[k])
+                opt1._step.copy_(opt._step)
+        return one
+
     # -- persistence ------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
         """Tensors and ints only (loadable with ``torch.load(weights_only=True)``).

@@ -106,6 +106,27 @@ def test_members_are_independent_of_batch_size():
         torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
 
 
+def test_member_copy_acts_and_learns_like_its_batched_member():
+    """DDPG.member(k) carries networks, targets and Adam moments: after two updates of the
+    batch, one more update of the copy equals one more update of member k in the batch."""
+    cfg = DDPGConfig(hidden=(8, 6))
+    batched = DDPG(OD, AD, cfg, n_members=S, seed=3)
+    batched.update(_batch(0))
+    batched.update(_batch(1))
+    one = batched.member(1)
+    assert one.n_members == 1 and one.actor_opt.t == 2
+    obs = _batch(2).obs
+    torch.testing.assert_close(one.act(obs[1:2]), batched.act(obs)[1:2], rtol=0, atol=0)
+    b = _batch(2)
+    batched.update(b)
+    one.update(Batch(*(t[1:2] for t in b[:6])))
+    for net, net1 in ((batched.critic, one.critic), (batched.actor_target, one.actor_target)):
+        for p, q in zip(net.member(1).parameters(), net1.member(0).parameters()):
+            torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6)
+    with pytest.raises(ValueError, match="out of range"):
+        batched.member(S)
+
+
 def test_flat_adam_matches_torch_adam():
     net = BatchedMLP(2, 3, 2, (4,))
     g = torch.Generator().manual_seed(0)
