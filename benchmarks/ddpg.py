@@ -1,11 +1,12 @@
 """Environment steps per second: ltlcert's DDPG against Stable-Baselines3's, in one run.
 
-    python benchmarks/ddpg.py [--steps 1500] [--hidden 400,300] [--threads 1] [--seeds 1,2,4]
+    python benchmarks/ddpg.py [--steps 1500] [--hidden 400,300 64,64] [--threads 1] [--seeds 1,2,4]
                               [--sizes 400,300 256,256 64,64] [--skip-sb3]
 
 Equal settings: the example-1 task, the same gymnasium wrapper (``ltlcert.envs.gym.
 LtlcertCarEnv``), the same actor/critic sizes, batch 64, one gradient update per environment
-step, OU noise, torch threads fixed for both. Three measurements:
+step, OU noise, torch threads fixed for both. For each size of ``--hidden`` (the DDPG paper's
+400-300 and the default config's 64-64), three measurements:
 
 1. SB3 DDPG on the wrapper;
 2. our learner (``ltlcert.rl.ddpg.DDPG`` + ``ReplayBuffer``) driven through the *same* wrapper,
@@ -124,7 +125,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=1500)
-    ap.add_argument("--hidden", default="400,300", help="sizes for the SB3 comparison")
+    ap.add_argument("--hidden", nargs="*", default=["400,300", "64,64"],
+                    help="sizes compared with SB3")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seeds", default="1,2,4")
     ap.add_argument("--sizes", nargs="*", default=["400,300", "256,256", "64,64"],
@@ -133,29 +135,35 @@ def main() -> None:
     ap.add_argument("--skip-sb3", action="store_true")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    hidden = tuple(int(h) for h in args.hidden.split(","))
     print(f"torch {torch.__version__}, threads {args.threads}, {args.steps} timed steps each")
-
-    env = LtlcertCarEnv(max_steps=200)
-    ours = bench_ours_on_gym(env, hidden, args.steps)
-    print(f"ours on the gym wrapper {hidden}: {ours[0]:7.1f} steps/s wall, "
-          f"{ours[1]:7.1f} per CPU-s")
-    if not args.skip_sb3:
-        sb3 = bench_sb3(env, hidden, args.steps)
-        print(f"SB3 DDPG on the gym wrapper {hidden}: {sb3[0]:7.1f} steps/s wall, "
-              f"{sb3[1]:7.1f} per CPU-s")
-        print(f"ratio ours/SB3 (same wrapper, 1 seed): {ours[0] / sb3[0]:.2f}x wall, "
-              f"{ours[1] / sb3[1]:.2f}x CPU")
+    sb3 = {}
+    for size in args.hidden:
+        h = _size(size)
+        env = LtlcertCarEnv(max_steps=200)
+        ours = bench_ours_on_gym(env, h, args.steps)
+        print(f"ours on the gym wrapper {h}: {ours[0]:7.1f} steps/s wall, "
+              f"{ours[1]:7.1f} per CPU-s")
+        if args.skip_sb3:
+            continue
+        sb3[h] = bench_sb3(env, h, args.steps)
+        print(f"SB3 DDPG on the gym wrapper {h}: {sb3[h][0]:7.1f} steps/s wall, "
+              f"{sb3[h][1]:7.1f} per CPU-s")
+        print(f"ratio ours/SB3 {h} (same wrapper, 1 seed): {ours[0] / sb3[h][0]:.2f}x wall, "
+              f"{ours[1] / sb3[h][1]:.2f}x CPU", flush=True)
     for size in args.sizes:
-        h = tuple(int(x) for x in size.split(","))
+        h = _size(size)
         for s in (int(x) for x in args.seeds.split(",")):
             wall, cpu = bench_train(args.config, h, s, args.steps, args.threads)
             line = (f"train() {size:>8} seeds={s}: {wall:7.1f} env-steps/s wall, {cpu:7.1f} "
                     f"per CPU-s; 1M steps/seed: {1e6 * s / wall / 60:5.1f} min wall, "
                     f"{1e6 * s / cpu / 60:5.1f} min CPU")
-            if not args.skip_sb3 and h == hidden:
-                line += f"; vs SB3 {wall / sb3[0]:.2f}x wall, {cpu / sb3[1]:.2f}x CPU"
+            if h in sb3:
+                line += f"; vs SB3 {wall / sb3[h][0]:.2f}x wall, {cpu / sb3[h][1]:.2f}x CPU"
             print(line, flush=True)
+
+
+def _size(text: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in text.split(","))
 
 
 if __name__ == "__main__":
