@@ -99,26 +99,30 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     out = {"run_dir": str(run_dir), "method": meta.get("method"), "steps": meta.get("steps"),
            "gamma_abstraction": gamma, "hold": hold, "horizon": horizon,
            "grid": inst.meta["grid"], "sets": {}}
+    seeds = [int(meta.get("seed", 0)) + k for k in range(agent.n_members)]
     maps = {}
     for name, states in (("initial_states", eval_states), ("map", map_states)):
-        ddpg = evaluate(agent, task, horizon=horizon, states=states).success.mean(axis=0)
+        success = evaluate(agent, task, horizon=horizon, states=states).success   # (S, n)
         x0 = inst.prod.index(ab.grid.cell_of(states), task.ldba.initial, None)
         ctrl, _ = abstraction_controller_rollout(inst, ab, opt.policy, task, states, horizon)
         obs = np.concatenate([states[:, :2], np.cos(states[:, 2:]), np.sin(states[:, 2:]),
                               np.eye(task.ldba.n_states)[np.full(len(states), task.ldba.initial)],
                               np.ones((len(states), task.ldba.n_acc))], 1).astype(np.float32)
         critic = agent.value(torch.from_numpy(obs)[None].expand(agent.n_members, -1, -1)
-                             ).mean(0).numpy()
+                             ).numpy()                                              # (S, n)
         exact = opt.values[x0]
-        row = {"n": len(states), "ddpg_success": float(ddpg.mean()),
-               "abstraction_pmax_mean": float(pmax[x0].mean()),
-               "abstraction_p_star_mean": float(p_star[x0].mean()),
-               "abstraction_controller_success": float(ctrl.mean()),
-               "agreement_ddpg_vs_controller": float(((ddpg > 0.5) == ctrl).mean()),
-               "agreement_ddpg_vs_pstar": float(((ddpg > 0.5) == (p_star[x0] > 0.5)).mean()),
-               "critic_vs_exact_spearman": _spearman(critic, exact)}
-        out["sets"][name] = row
-        maps[name] = (ddpg, pmax[x0], p_star[x0], ctrl, critic, exact)
+        shared = {"n": len(states), "abstraction_pmax_mean": float(pmax[x0].mean()),
+                  "abstraction_p_star_mean": float(p_star[x0].mean()),
+                  "abstraction_controller_success": float(ctrl.mean())}
+        # One row per member (seed) of a batched run: success, agreement and the critic's
+        # ranking are properties of one policy, not of an average over seeds.
+        out["sets"][name] = {**shared, "members": [
+            {"seed": seed, "ddpg_success": float(ok.mean()),
+             "agreement_ddpg_vs_controller": float((ok == ctrl).mean()),
+             "agreement_ddpg_vs_pstar": float((ok == (p_star[x0] > 0.5)).mean()),
+             "critic_vs_exact_spearman": _spearman(q, exact)}
+            for seed, ok, q in zip(seeds, success, critic)]}
+        maps[name] = (success[0], pmax[x0], p_star[x0], ctrl, critic[0], exact)
     dest = Path(out_dir) if out_dir is not None else run_dir
     out["figure"] = str(_figure(maps["map"], map_size, task, dest / "crossval.png", out))
     write_json(out, dest / "crossval.json")
@@ -138,7 +142,7 @@ def _figure(data, k, task, path, summary):
     ext = (b.xmin, b.xmax, b.ymin, b.ymax)
     panels = [("DDPG success", ddpg), ("abstraction Pmax", pmax), ("abstraction P_π*", pstar),
               ("π* as car controller", ctrl.astype(float)),
-              ("agreement DDPG ↔ controller", ((ddpg > 0.5) == ctrl).astype(float)),
+              ("agreement DDPG ↔ controller", (ddpg == ctrl).astype(float)),
               ("critic (rank) − exact v* (rank)",
                (np.argsort(np.argsort(critic)) - np.argsort(np.argsort(exact))) / len(critic))]
     fig, axes = plt.subplots(2, 3, figsize=(13, 8))
@@ -151,5 +155,6 @@ def _figure(data, k, task, path, summary):
             ax.add_patch(plt.Rectangle((box.xmin, box.ymin), box.xmax - box.xmin,
                                        box.ymax - box.ymin, fill=False, ec="w", lw=1))
             ax.text(box.xmin, box.ymax, name, color="w", fontsize=8)
-    fig.suptitle(f"{summary['run_dir']} (θ = 0, q₀; {k}×{k} starts)", fontsize=10)
+    fig.suptitle(f"{summary['run_dir']}, seed {summary['sets']['map']['members'][0]['seed']} "
+                 f"(θ = 0, q₀; {k}×{k} starts)", fontsize=10)
     return save_figure(fig, path)

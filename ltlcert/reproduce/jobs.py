@@ -219,7 +219,10 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
         jobs.append(Job(f"crossval/{stem}/{method}/s{label or seed}", "crossval", {
             "run": tp["run"], "steps": steps, "grid": list(plan.audit_grid),
             "bounds": data["workspace"]["bounds"], "horizon": horizon,
-            "map_size": plan.crossval_map}, (tid,)))
+            "map_size": plan.crossval_map,
+            # Bumped when the result's shape changes (2: a row per seed of a batched run),
+            # so that finished jobs of the old shape are redone rather than misread.
+            "result_version": 2}, (tid,)))
     return jobs
 
 

@@ -91,6 +91,16 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
     return out
 
 
+def _crossval_rows(run: str, result: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """One row per member (seed) of a crossval result on the 30 states: the abstraction's
+    numbers (shared) with that member's DDPG success, agreement and critic ranking."""
+    if result.get("status") != "ok":
+        return [{"run": run, "status": result.get("status")}]
+    shared = dict(result["result"]["sets"]["initial_states"])
+    members = shared.pop("members")
+    return [{"run": run, **shared, **m} for m in members]
+
+
 def _method_entry(stem: str, method: str, evals: list[Job], work: Path, sat, audit,
                   done: Mapping[str, Job], meta: Mapping[str, Any]) -> dict[str, Any]:
     res = [load_result(work, j.id) for j in evals]
@@ -121,9 +131,7 @@ def _method_entry(stem: str, method: str, evals: list[Job], work: Path, sat, aud
     cv = [(j.params["run"], load_result(work, j.id)) for j in done.values()
           if j.kind == "crossval" and j.id.startswith(f"crossval/{stem}/{method}/")]
     if cv:
-        e["crossval"] = [{"run": run, **r["result"]["sets"]["initial_states"]}
-                         if r.get("status") == "ok" else {"run": run, "status": r.get("status")}
-                         for run, r in cv]
+        e["crossval"] = [row for run, r in cv for row in _crossval_rows(run, r)]
     e.update({k: meta[k] for k in ("quick", "label", "command", "git_commit", "versions")
               if k in meta})
     return e
@@ -218,7 +226,7 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
              "from the initial cells, and the proof's bound\n\n"
              + format_table(["config", "grid", "satisfiable cells", "γ* empirical",
                              "γ* bound"], audits))
-    cv = [[stem, METHOD_NAMES[m], r["run"].split("-")[-2], _pct(r["ddpg_success"]),
+    cv = [[stem, METHOD_NAMES[m], f"s{r['seed']}", _pct(r["ddpg_success"]),
            _pct(r["abstraction_pmax_mean"]), _pct(r["abstraction_p_star_mean"]),
            _pct(r["abstraction_controller_success"]), _pct(r["agreement_ddpg_vs_controller"]),
            "–" if r["critic_vs_exact_spearman"] is None else f"{r['critic_vs_exact_spearman']:.2f}"]

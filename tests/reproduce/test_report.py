@@ -18,10 +18,12 @@ RESULTS = {("fixed", 0): (15, 400), ("fixed", 1): (21, 500),
 UNSAT = [29]   # the abstraction says state 29 of the 30 cannot satisfy φ
 
 
-CROSSVAL = {"n": 30, "ddpg_success": 0.5, "abstraction_pmax_mean": 1.0,
-            "abstraction_p_star_mean": 0.9, "abstraction_controller_success": 0.8,
-            "agreement_ddpg_vs_controller": 0.6, "agreement_ddpg_vs_pstar": 0.5,
-            "critic_vs_exact_spearman": 0.25}
+CROSSVAL = {"n": 30, "abstraction_pmax_mean": 1.0, "abstraction_p_star_mean": 0.9,
+            "abstraction_controller_success": 0.8, "members": [
+                {"seed": 0, "ddpg_success": 0.5, "agreement_ddpg_vs_controller": 0.6,
+                 "agreement_ddpg_vs_pstar": 0.5, "critic_vs_exact_spearman": 0.25},
+                {"seed": 1, "ddpg_success": 0.7, "agreement_ddpg_vs_controller": 0.9,
+                 "agreement_ddpg_vs_pstar": 0.8, "critic_vs_exact_spearman": None}]}
 
 
 def _fake(work, crossval=False):
@@ -108,9 +110,13 @@ def test_crossval_rows(tmp_path):
         return   # no ltlcert.certify.crossval in this tree: nothing to report
     s = summarize(jobs, tmp_path, {})
     rows = s["example1"]["uniform"]["crossval"]
-    assert len(rows) == 2 and rows[0]["ddpg_success"] == 0.5
+    # two runs (seeds 0 and 1, unbatched) × two members in each fake result: a row per member
+    assert len(rows) == 4 and [r["ddpg_success"] for r in rows[:2]] == [0.5, 0.7]
+    md = markdown_tables(s)
     assert ("| example1 | ours (uniform q_init) | s0 | 50.0% | 100.0% | 90.0% | 80.0% | "
-            "60.0% | 0.25 |") in markdown_tables(s)
+            "60.0% | 0.25 |") in md
+    assert ("| example1 | ours (uniform q_init) | s1 | 70.0% | 100.0% | 90.0% | 80.0% | "
+            "90.0% | – |") in md
 
 
 def test_intervals_against_known_values():
