@@ -26,7 +26,7 @@ from ltlcert.reproduce.runner import is_done, load_result
 from ltlcert.reproduce.stats import clopper_pearson, mean_std, newcombe_difference
 from ltlcert.rl.train import atomic_write_text
 
-__all__ = ["summarize", "markdown_tables", "write_report", "format_table", "console_table",
+__all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table", "console_table",
            "run_label"]
 
 METHOD_NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
@@ -54,10 +54,24 @@ def run_label(quick: bool, steps: int, seeds: int, configs: int) -> str | None:
     return None
 
 
+def finished_evaluations(jobs: Sequence[Job], work: Path) -> dict[tuple[str, str], list[Job]]:
+    """The finished ``evaluate`` jobs of every (config stem, method) of the graph, by seed
+    (empty lists for the pairs with none)."""
+    out: dict[tuple[str, str], list[Job]] = {
+        (j.id.split("/")[1], m): [] for j in jobs if j.kind == "evaluate" for m in METHODS}
+    for j in jobs:
+        if j.kind == "evaluate" and is_done(work, j):
+            out[j.id.split("/")[1], j.id.split("/")[2]].append(j)
+    for evals in out.values():
+        evals.sort(key=lambda j: j.params["seed"])
+    return out
+
+
 def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[str, Any]:
     """``summary.json``: {config stem: {method: numbers}} (see the module docstring)."""
     work = Path(work)
     done = {j.id: j for j in jobs if is_done(work, j)}
+    evaluations = finished_evaluations(jobs, work)
     stems = list(dict.fromkeys(j.id.split("/")[1] for j in jobs))
     out: dict[str, Any] = {}
     for stem in stems:
@@ -65,12 +79,8 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
         audit = load_result(work, f"audit/{stem}") if f"audit/{stem}" in done else None
         out[stem] = {}
         for method in METHODS:
-            evals = sorted((j for j in done.values()
-                            if j.kind == "evaluate" and j.id.startswith(f"evaluate/{stem}/"
-                                                                        f"{method}/")),
-                           key=lambda j: j.params["seed"])
-            out[stem][method] = _method_entry(stem, method, evals, work, sat, audit, done,
-                                              meta)
+            out[stem][method] = _method_entry(stem, method, evaluations.get((stem, method), []),
+                                              work, sat, audit, done, meta)
         if out[stem]["uniform"]["seeds"] and out[stem]["fixed"]["seeds"]:
             u, f = out[stem]["uniform"], out[stem]["fixed"]
             for pre in ("success", "success_1000"):
@@ -79,6 +89,16 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
                 u[f"gap_vs_fixed{pre[7:]}"] = {"difference": d, "ci": [lo, hi],
                                                "method": "Newcombe hybrid score, pooled"}
     return out
+
+
+def _crossval_rows(run: str, result: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """One row per member (seed) of a crossval result on the 30 states: the abstraction's
+    numbers (shared) with that member's DDPG success, agreement and critic ranking."""
+    if result.get("status") != "ok":
+        return [{"run": run, "status": result.get("status")}]
+    shared = dict(result["result"]["sets"]["initial_states"])
+    members = shared.pop("members")
+    return [{"run": run, **shared, **m} for m in members]
 
 
 def _method_entry(stem: str, method: str, evals: list[Job], work: Path, sat, audit,
@@ -111,9 +131,7 @@ def _method_entry(stem: str, method: str, evals: list[Job], work: Path, sat, aud
     cv = [(j.params["run"], load_result(work, j.id)) for j in done.values()
           if j.kind == "crossval" and j.id.startswith(f"crossval/{stem}/{method}/")]
     if cv:
-        e["crossval"] = [{"run": run, **r["result"]["sets"]["initial_states"]}
-                         if r.get("status") == "ok" else {"run": run, "status": r.get("status")}
-                         for run, r in cv]
+        e["crossval"] = [row for run, r in cv for row in _crossval_rows(run, r)]
     e.update({k: meta[k] for k in ("quick", "label", "command", "git_commit", "versions")
               if k in meta})
     return e
@@ -208,7 +226,7 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
              "from the initial cells, and the proof's bound\n\n"
              + format_table(["config", "grid", "satisfiable cells", "γ* empirical",
                              "γ* bound"], audits))
-    cv = [[stem, METHOD_NAMES[m], r["run"].split("-")[-2], _pct(r["ddpg_success"]),
+    cv = [[stem, METHOD_NAMES[m], f"s{r['seed']}", _pct(r["ddpg_success"]),
            _pct(r["abstraction_pmax_mean"]), _pct(r["abstraction_p_star_mean"]),
            _pct(r["abstraction_controller_success"]), _pct(r["agreement_ddpg_vs_controller"]),
            "–" if r["critic_vs_exact_spearman"] is None else f"{r['critic_vs_exact_spearman']:.2f}"]
