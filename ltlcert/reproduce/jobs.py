@@ -9,8 +9,9 @@ abstraction grid); :func:`build_jobs` turns it into :class:`Job` s:
   members of one batched learner (one process, ~1.6× the env-steps/s per core at K = 3);
 * ``evaluate/<cfg>/<method>/s<seed>`` — success on the 30 states and on the large set,
   trajectories from the paper's figure start points (after its ``train``);
-* ``audit/<cfg>`` and ``crossval/<cfg>/<method>/s<seed>`` — the theorem audit and the
-  cross-validation of ``ltlcert.certify`` (on the audit grid), when that API exists.
+* ``audit/<cfg>`` and ``crossval/<cfg>/<method>/s<seed>`` — the theorem audit (on the audit
+  grid) and the cross-validation (on ``grid``, one row per seed) of ``ltlcert.certify``, when
+  that API exists.
 
 A job's ``key`` hashes its kind and parameters (with the config's *content*, not its path),
 so a finished job is skipped only when nothing that determines its result has changed.
@@ -216,8 +217,11 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
             ep.update(member=member, seed0=seed, n_seeds=len(group))
         jobs.append(Job(f"evaluate/{stem}/{method}/s{s}", "evaluate", ep, (tid,)))
     if plan.crossval and certify_api("crossval") is not None:
+        # On the satisfiability grid, not the audit's coarser one: at 24×24×12, π* of the
+        # abstraction steers the car into example 3's 1×1 regions from 3–10% of the states,
+        # at 40×40×24 from all of them.
         jobs.append(Job(f"crossval/{stem}/{method}/s{label or seed}", "crossval", {
-            "run": tp["run"], "steps": steps, "grid": list(plan.audit_grid),
+            "run": tp["run"], "steps": steps, "grid": list(plan.grid),
             "bounds": data["workspace"]["bounds"], "horizon": horizon,
             "map_size": plan.crossval_map,
             # Bumped when the result's shape changes (2: a row per seed of a batched run),

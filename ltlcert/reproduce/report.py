@@ -234,7 +234,7 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
           for r in e.get("crossval", []) if "ddpg_success" in r]
     if cv:
         extra += ("\n### Cross-validation on the 30 states (ltlcert.certify.crossval; "
-                  "abstraction on the audit grid)\n\n"
+                  "abstraction on the satisfiability grid)\n\n"
                   + format_table(["config", "method", "seed", "DDPG success",
                                   "abstraction Pmax", "abstraction P_π*", "π* as controller",
                                   "agreement DDPG/controller", "critic~v* (Spearman)"], cv))
