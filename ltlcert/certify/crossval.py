@@ -19,7 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["crossval", "abstraction_controller_rollout"]
+__all__ = ["crossval", "abstraction_controller_rollout", "CROSSVAL_GRID"]
+
+#: Default grid: the reproduction's satisfiability grid. The audit's 24×24×12 is too coarse
+#: for a controller: there π* of the abstraction steers the car into example 3's 1×1 regions
+#: from only 3–10% of the evaluation states (40×40×24: all of them).
+CROSSVAL_GRID = (40, 40, 24)
 
 
 def abstraction_controller_rollout(inst, ab, policy, task, states, horizon):
@@ -65,8 +70,13 @@ def _spearman(a: np.ndarray, b: np.ndarray) -> float | None:
 def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
              out_dir=None, horizon: int | None = None) -> dict:
     """Cross-validate the run in ``run_dir``; writes ``crossval.json``/``crossval.png`` to
-    ``out_dir`` (default: the run directory). Returns the JSON-ready summary."""
+    ``out_dir`` (default: the run directory). Returns the JSON-ready summary.
+
+    ``grid``: a :class:`~ltlcert.abstraction.grid.Grid`, or its size (nx, ny, nt) over the
+    run's workspace (default :data:`CROSSVAL_GRID`)."""
     import torch
+
+    from ltlcert.abstraction.grid import Grid
 
     from ltlcert.certify.audit import _pmax_values, write_json
     from ltlcert.certify.exact import optimal_policy, satisfaction
@@ -85,6 +95,9 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     hold = AUDIT_HOLD if hold is None else hold
     horizon = cfg.evaluation.horizon if horizon is None else horizon
     gamma = DDPGConfig.from_dict(meta["ddpg"]).gamma ** hold
+    if not isinstance(grid, Grid):     # a size (nx, ny, nt) or None: over the workspace
+        grid = Grid(*(CROSSVAL_GRID if grid is None else grid),
+                    bounds=tuple(cfg.workspace.bounds))
     inst, ab = config_instance(cfg, grid, hold=hold, task=task)
     sr = shaped_reward(inst.prod, inst.marks, inst.distance, r_g=task.r_g, r_n=task.r_n,
                        r_d=task.r_d, trap_semantics="terminate")

@@ -17,7 +17,9 @@ def register(subparsers) -> None:
                                           "P_π*, π* as a controller of the car, and the critic "
                                           "against the exact shaped value (PNG + JSON).")
     p.add_argument("run_dir", metavar="RUN_DIR", help="directory written by ltlcert train")
-    p.add_argument("--grid", default="24x24x12", metavar="NXxNYxNT")
+    p.add_argument("--grid", default="40x40x24", metavar="NXxNYxNT",
+                   help="abstraction grid (40x40x24; coarser grids make π* a poor controller "
+                        "of the car around small regions)")
     p.add_argument("--hold", type=int, default=4)
     p.add_argument("--map-size", type=int, default=12, help="k×k start positions for maps")
     p.add_argument("--horizon", type=int, default=None, help="closed-loop steps (config)")
@@ -30,7 +32,8 @@ def run(args) -> int:
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.certify.crossval import crossval
 
-    res = crossval(args.run_dir, grid=parse_grid(args.grid), hold=args.hold,
+    g = parse_grid(args.grid)   # its size; crossval lays it over the run's workspace
+    res = crossval(args.run_dir, grid=(g.nx, g.ny, g.nt), hold=args.hold,
                    map_size=args.map_size, out_dir=args.out_dir, horizon=args.horizon)
     if args.json:
         print(json.dumps(res))
