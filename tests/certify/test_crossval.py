@@ -3,7 +3,9 @@
 import json
 
 import numpy as np
+import pytest
 
+from ltlcert.certify.crossval import crossval
 from ltlcert.cli import main
 from ltlcert.config import build_task, config_from_dict
 from ltlcert.envs.workspace import initial_states
@@ -13,25 +15,61 @@ from ltlcert.rl.train import load_agent
 HORIZON = 25
 
 
-def test_crossval_rows_per_seed_of_a_batched_run(tmp_path, capsys):
-    run = tmp_path / "run"
+@pytest.fixture(scope="module")
+def batched_run(tmp_path_factory):
+    """Example 1, seeds 4 and 5 as one batched run, a few hundred steps of tiny networks."""
+    run = tmp_path_factory.mktemp("crossval") / "run"
     assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "300",
                  "--seed", "4", "--seeds", "2", "--out", str(run), "--no-progress",
                  "--set", "ddpg.hidden=[8,8]", "--set", "ddpg.learning_starts=100",
                  "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=6"]) == 0
+    return run
+
+
+def test_crossval_rows_per_seed_of_a_batched_run(batched_run, capsys):
     capsys.readouterr()
-    assert main(["crossval", str(run), "--grid", "6x6x4", "--map-size", "3",
+    assert main(["crossval", str(batched_run), "--grid", "6x6x4", "--map-size", "3",
                  "--horizon", str(HORIZON), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     rows = res["sets"]["initial_states"]
     assert rows["n"] == 6 and [m["seed"] for m in rows["members"]] == [4, 5]
-    assert len(res["sets"]["map"]["members"]) == 2 and (run / "crossval.png").exists()
+    assert len(res["sets"]["map"]["members"]) == 2 and (batched_run / "crossval.png").exists()
 
-    agent, meta = load_agent(run)
-    task = build_task(config_from_dict(meta["experiment"]))
-    states = initial_states(task.workspace, 6, config_from_dict(meta["experiment"]).evaluation.seed)
+    agent, meta = load_agent(batched_run)
+    cfg = config_from_dict(meta["experiment"])
+    task = build_task(cfg)
+    states = initial_states(task.workspace, 6, cfg.evaluation.seed)
     for k, row in enumerate(rows["members"]):
         alone = evaluate(agent.member(k), task, states=states, horizon=HORIZON).success[0]
         assert row["ddpg_success"] == float(alone.mean())
         for key in ("agreement_ddpg_vs_controller", "agreement_ddpg_vs_pstar"):
             assert 0.0 <= row[key] <= 1.0 and np.isclose(row[key] * 6, round(row[key] * 6))
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_grid_size_is_laid_over_the_runs_workspace(batched_run, tmp_path, monkeypatch):
+    """``--grid NXxNYxNT`` (a size) covers the run's own workspace bounds, not [-5, 5]²."""
+    run = tmp_path / "run"
+    run.mkdir()
+    for f in ("checkpoint.pt", "config.json"):
+        (run / f).write_bytes((batched_run / f).read_bytes())
+    meta = json.loads((run / "config.json").read_text())
+    meta["experiment"]["workspace"]["bounds"] = [-6.0, 6.0, -5.5, 5.0]
+    (run / "config.json").write_text(json.dumps(meta))
+    seen = {}
+
+    def capture(cfg, grid, **kw):
+        seen["grid"] = grid
+        raise _Stop
+
+    monkeypatch.setattr("ltlcert.certify.paper.config_instance", capture)
+    with pytest.raises(_Stop):
+        crossval(run, grid=(6, 5, 4))
+    g = seen["grid"]
+    assert (g.nx, g.ny, g.nt, tuple(g.bounds)) == (6, 5, 4, (-6.0, 6.0, -5.5, 5.0))
+    with pytest.raises(_Stop):
+        crossval(run)
+    assert (seen["grid"].nx, seen["grid"].ny, seen["grid"].nt) == (40, 40, 24)
