@@ -11,6 +11,9 @@ evaluated on) and on a grid of start positions (θ = 0, q₀) for the maps:
 * the critic Q(s, π(s)) against the exact shaped value v*(cell, q₀): Spearman rank
   correlation (the two are not the same quantity — the abstraction's reward is paid per
   abstract step — so only their ordering is compared).
+
+The DDPG numbers (success, agreement, critic ranking) are per policy: ``sets[name]["members"]``
+holds one row per seed of a batched run. The figure shows the first seed.
 """
 
 from __future__ import annotations
@@ -77,7 +80,6 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     import torch
 
     from ltlcert.abstraction.grid import Grid
-
     from ltlcert.certify.audit import _pmax_values, write_json
     from ltlcert.certify.exact import optimal_policy, satisfaction
     from ltlcert.certify.paper import AUDIT_HOLD, config_instance

@@ -26,8 +26,8 @@ from ltlcert.reproduce.runner import is_done, load_result
 from ltlcert.reproduce.stats import clopper_pearson, mean_std, newcombe_difference
 from ltlcert.rl.train import atomic_write_text
 
-__all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table", "console_table",
-           "run_label"]
+__all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table",
+           "console_table", "run_label"]
 
 METHOD_NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
 
@@ -89,6 +89,10 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
                 u[f"gap_vs_fixed{pre[7:]}"] = {"difference": d, "ci": [lo, hi],
                                                "method": "Newcombe hybrid score, pooled"}
     return out
+
+
+def _rho(x: float | None) -> str:
+    return "–" if x is None else f"{x:.2f}"
 
 
 def _crossval_rows(run: str, result: Mapping[str, Any]) -> list[dict[str, Any]]:
@@ -229,7 +233,7 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
     cv = [[stem, METHOD_NAMES[m], f"s{r['seed']}", _pct(r["ddpg_success"]),
            _pct(r["abstraction_pmax_mean"]), _pct(r["abstraction_p_star_mean"]),
            _pct(r["abstraction_controller_success"]), _pct(r["agreement_ddpg_vs_controller"]),
-           "–" if r["critic_vs_exact_spearman"] is None else f"{r['critic_vs_exact_spearman']:.2f}"]
+           _rho(r["critic_vs_exact_spearman"])]
           for stem, by in summary.items() for m, e in by.items()
           for r in e.get("crossval", []) if "ddpg_success" in r]
     if cv:
