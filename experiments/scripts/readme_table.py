@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import sys
 
+from ltlcert.reproduce.report import format_table
+
 NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
 
 
@@ -20,34 +22,38 @@ def pct(x: float) -> str:
     return f"{100 * x:.1f}"
 
 
-def rows(summary: dict) -> list[str]:
-    out = ["| config | method | paper | 30 states: mean ± std (per seed) [pooled 95% CI] | "
-           "1,000 states [95% CI] | satisfiable (30 / 1,000) | success / satisfiable (30) | "
-           "seeds |",
-           "|---|---|---|---|---|---|---|---|"]
+HEADER = ["config", "method", "paper", "30 states: mean ± std (per seed) [pooled 95% CI]",
+          "1,000 states [95% CI]", "satisfiable (30 / 1,000)", "success / satisfiable (30)",
+          "seeds"]
+
+
+def rows(summary: dict) -> list[list[str]]:
+    out = []
     for stem, by in summary.items():
         for method in ("fixed", "uniform"):
             e = by[method]
             if not e.get("seeds"):
-                out.append(f"| {stem} | {NAMES[method]} | – | not run | | | | 0 |")
+                out.append([stem, NAMES[method], "–", "not run", "", "", "", "0"])
                 continue
             lo, hi = e["success_ci_pooled"]
             l2, h2 = e["success_1000_ci_pooled"]
             per = ", ".join(pct(x) for x in e["success_per_seed"])
             paper = "–" if e["paper_success"] is None else f"{pct(e['paper_success'])}%"
             mark = " ✓" if e.get("meets_paper") else " ✗" if "meets_paper" in e else ""
-            out.append(
-                f"| {stem} | {NAMES[method]} | {paper} | **{pct(e['success_mean'])} ± "
-                f"{pct(e['success_std'])}%**{mark} ({per}) [{pct(lo)}, {pct(hi)}] | "
-                f"{pct(e['success_1000_mean'])}% [{pct(l2)}, {pct(h2)}] | "
-                f"{pct(e['satisfiable_fraction'])}% / {pct(e['satisfiable_fraction_1000'])}% | "
-                f"{pct(e['success_over_satisfiable_mean'])}% | {e['seeds']} |")
+            out.append([
+                stem, NAMES[method], paper,
+                f"**{pct(e['success_mean'])} ± {pct(e['success_std'])}%**{mark} ({per}) "
+                f"[{pct(lo)}, {pct(hi)}]",
+                f"{pct(e['success_1000_mean'])}% [{pct(l2)}, {pct(h2)}]",
+                f"{pct(e['satisfiable_fraction'])}% / {pct(e['satisfiable_fraction_1000'])}%",
+                f"{pct(e['success_over_satisfiable_mean'])}%", str(e["seeds"])])
         u = by["uniform"]
         if "gap_vs_fixed" in u:
             g, g2 = u["gap_vs_fixed"], u["gap_vs_fixed_1000"]
-            out.append(f"| {stem} | gap ours − standard | | {pct(g['difference'])} pp "
-                       f"[{pct(g['ci'][0])}, {pct(g['ci'][1])}] | {pct(g2['difference'])} pp "
-                       f"[{pct(g2['ci'][0])}, {pct(g2['ci'][1])}] | | | |")
+            out.append([stem, "gap ours − standard", "",
+                        f"{pct(g['difference'])} pp [{pct(g['ci'][0])}, {pct(g['ci'][1])}]",
+                        f"{pct(g2['difference'])} pp [{pct(g2['ci'][0])}, {pct(g2['ci'][1])}]",
+                        "", "", ""])
     return out
 
 
@@ -55,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     path = argv[0] if argv else "experiments/results/summary.json"
     with open(path) as fh:
-        print("\n".join(rows(json.load(fh))))
+        print(format_table(HEADER, rows(json.load(fh))), end="")
     return 0
 
 
