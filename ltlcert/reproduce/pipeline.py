@@ -9,7 +9,7 @@ from typing import Any, Callable
 
 from ltlcert.reproduce.jobs import Plan, build_jobs
 from ltlcert.reproduce.report import finished_evaluations, run_label, write_report
-from ltlcert.reproduce.runner import RunReport, run_jobs
+from ltlcert.reproduce.runner import RunReport, is_done, run_jobs
 
 __all__ = ["reproduce", "run_meta"]
 
@@ -35,11 +35,11 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
                                      for c in plan.configs}}}
 
 
-def _finished_label(plan: Plan, jobs, work: Path) -> str | None:
-    """The budget label of what has *finished*: the fewest evaluated seeds of any
-    (config, method) and the configs with results, so that a report of an incomplete plan
-    (a failure, ``--report-only``) never reads as the paper's full budget."""
-    count = {pair: len(evals) for pair, evals in finished_evaluations(jobs, work).items()}
+def _finished_label(plan: Plan, jobs, done) -> str | None:
+    """The budget label of what has *finished* (job ids in ``done``): the fewest evaluated
+    seeds of any (config, method) and the configs with results, so that a report of an
+    incomplete plan (a failure, ``--report-only``) never reads as the paper's full budget."""
+    count = {pair: len(evals) for pair, evals in finished_evaluations(jobs, done).items()}
     seeds = min(count.values(), default=0)
     configs = len({stem for (stem, _), n in count.items() if n})
     return run_label(plan.quick, plan.steps or 1_000_000, seeds, configs)
@@ -60,17 +60,15 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     jobs = build_jobs(plan)
     meta = run_meta(plan, command)   # the commit the run started from
     be = "inline" if n_jobs == 1 and backend == "process" else backend
-    if report_only:
-        from ltlcert.reproduce.runner import is_done
-
-        done = {j.id for j in jobs if is_done(Path(work), j)}
-        rep = RunReport(skipped=[j.id for j in jobs if j.id in done],
-                        blocked=[j.id for j in jobs if j.id not in done])
-    else:
+    if not report_only:
         rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
+    done = {j.id for j in jobs if is_done(Path(work), j)}
+    if report_only:
+        rep = RunReport(skipped=[j.id for j in jobs if j.id in done],
+                        blocked=[j.id for j in jobs if j.id not in done])
     meta["report_only"] = report_only
-    meta["label"] = _finished_label(plan, jobs, Path(work))
+    meta["label"] = _finished_label(plan, jobs, done)
     meta["jobs"] = {"total": len(jobs), "ran": len(rep.ran), "skipped": len(rep.skipped),
                     "failed": rep.failed, "blocked": rep.blocked}
     summary = write_report(jobs, Path(work), Path(out), meta, figures=figures)

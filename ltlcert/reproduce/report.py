@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Container, Mapping, Sequence
 
 import numpy as np
 
@@ -54,13 +54,14 @@ def run_label(quick: bool, steps: int, seeds: int, configs: int) -> str | None:
     return None
 
 
-def finished_evaluations(jobs: Sequence[Job], work: Path) -> dict[tuple[str, str], list[Job]]:
-    """The finished ``evaluate`` jobs of every (config stem, method) of the graph, by seed
-    (empty lists for the pairs with none)."""
+def finished_evaluations(jobs: Sequence[Job], done: Container[str]
+                         ) -> dict[tuple[str, str], list[Job]]:
+    """The finished ``evaluate`` jobs (ids in ``done``) of every (config stem, method) of the
+    graph, by seed (empty lists for the pairs with none)."""
     out: dict[tuple[str, str], list[Job]] = {
         (j.id.split("/")[1], m): [] for j in jobs if j.kind == "evaluate" for m in METHODS}
     for j in jobs:
-        if j.kind == "evaluate" and is_done(work, j):
+        if j.kind == "evaluate" and j.id in done:
             out[j.id.split("/")[1], j.id.split("/")[2]].append(j)
     for evals in out.values():
         evals.sort(key=lambda j: j.params["seed"])
@@ -71,7 +72,7 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
     """``summary.json``: {config stem: {method: numbers}} (see the module docstring)."""
     work = Path(work)
     done = {j.id: j for j in jobs if is_done(work, j)}
-    evaluations = finished_evaluations(jobs, work)
+    evaluations = finished_evaluations(jobs, done)
     stems = list(dict.fromkeys(j.id.split("/")[1] for j in jobs))
     out: dict[str, Any] = {}
     for stem in stems:

@@ -140,7 +140,10 @@ def test_label_counts_finished_seeds_not_planned_ones(tmp_path):
     """A full-budget plan whose seeds have not all finished is labelled REDUCED."""
     from ltlcert.reproduce.jobs import Plan, build_jobs
     from ltlcert.reproduce.pipeline import _finished_label
-    from ltlcert.reproduce.runner import _atomic_json, job_dir
+    from ltlcert.reproduce.runner import _atomic_json, is_done, job_dir
+
+    def label():
+        return _finished_label(plan, jobs, {j.id for j in jobs if is_done(tmp_path, j)})
 
     def mark_done(work, job):
         _atomic_json(job_dir(work, job.id) / "result.json", {})
@@ -148,12 +151,12 @@ def test_label_counts_finished_seeds_not_planned_ones(tmp_path):
 
     plan = Plan(seeds=3)
     jobs = build_jobs(plan)
-    assert _finished_label(plan, jobs, tmp_path).startswith("REDUCED RUN — 1,000,000 steps × 0")
+    assert label().startswith("REDUCED RUN — 1,000,000 steps × 0")
     for j in jobs:
         if j.kind == "evaluate" and not j.id.endswith("/s2"):
             mark_done(tmp_path, j)
-    assert "× 2 seed(s) × 4 config(s)" in _finished_label(plan, jobs, tmp_path)
+    assert "× 2 seed(s) × 4 config(s)" in label()
     for j in jobs:
         if j.kind == "evaluate":
             mark_done(tmp_path, j)
-    assert _finished_label(plan, jobs, tmp_path) is None
+    assert label() is None
