@@ -95,4 +95,8 @@ class ReplayBuffer:
                               f"{self.width})")
         self.data.zero_()
         self.data[:, :data.shape[1]] = data
-        self.pos, self.size = int(d["pos"]), int(d["size"])
+        self.size = int(d["size"])
+        # A buffer that is not full in this capacity never wrapped (it is only smaller when a
+        # shorter run was extended: capacity = min(buffer_size, steps)), so its rows are in
+        # age order and the next one goes after them, as in an uninterrupted longer run.
+        self.pos = int(d["pos"]) if self.size == self.capacity else self.size

@@ -185,7 +185,9 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     steps : env steps per member; default ``cfg.training.steps``.
     seed : default ``cfg.training.seed``; member k uses network seed ``seed + k``.
     out_dir : run directory (created); default ``runs/<name>-<method>-s<seed>``.
-    resume : continue from ``out_dir/checkpoint.pt`` if present (same config required).
+    resume : continue from ``out_dir/checkpoint.pt`` if present (same config required). A
+        larger ``steps`` extends the run exactly as if it had been asked for from the start;
+        a run already trained ``steps`` or more is returned as it is, nothing rewritten.
     progress : show a tqdm bar with the recent return and success rate.
     callback : called as ``callback(t)`` after every step t (tests use it to interrupt).
 
@@ -216,7 +218,12 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     ckpt = run_dir / "checkpoint.pt"
     if resume and ckpt.exists():
         _check_same_run(run_dir, meta)
-        loop = _load(ckpt, agent, buffer, env, rng, gen, noise)
+        state = torch.load(ckpt, weights_only=True)
+        done = int(state["loop"]["t"])
+        if done >= steps:              # already trained as far: touch nothing, not even config
+            agent.load_state_dict(state["agent"])
+            return TrainResult(run_dir, agent, state["loop"]["curves"].tolist(), done)
+        loop = _load(state, agent, buffer, env, rng, gen, noise)
     atomic_write_text(run_dir / "config.json",
                       json.dumps({**meta, **run_metadata()}, indent=2) + "\n")
 
@@ -336,8 +343,7 @@ def _save(path: Path, run_dir: Path, agent, buffer, env, rng, gen, noise, loop: 
     atomic_write_text(run_dir / "curves.csv", _curves_csv(loop.curves))
 
 
-def _load(path: Path, agent, buffer, env, rng, gen, noise) -> _Loop:
-    state = torch.load(path, weights_only=True)
+def _load(state: dict[str, Any], agent, buffer, env, rng, gen, noise) -> _Loop:
     agent.load_state_dict(state["agent"])
     buffer.load_state_dict(state["buffer"])
     _set_env_state(env, state["env"])

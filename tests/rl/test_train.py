@@ -78,6 +78,32 @@ def test_interrupted_and_resumed_run_equals_uninterrupted(tmp_path, formula, mon
     assert meta["method"] == "uniform"
 
 
+def test_extending_a_run_equals_training_that_long_from_the_start(tmp_path):
+    # The replay capacity is min(buffer_size, steps): the extended run's buffer is larger
+    # than the checkpointed one, which must continue after its rows, not overwrite row 0.
+    cfg = _cfg(buffer_size=1000)
+    full = train(cfg, "uniform", 260, 0, tmp_path / "full")
+    train(cfg, "uniform", 160, 0, tmp_path / "ext")
+    extended = train(cfg, "uniform", 260, 0, tmp_path / "ext")
+    assert extended.steps == 260
+    assert torch.equal(_params(full.agent), _params(extended.agent))
+    f = torch.load(tmp_path / "full/checkpoint.pt", weights_only=True)["buffer"]
+    e = torch.load(tmp_path / "ext/checkpoint.pt", weights_only=True)["buffer"]
+    assert (f["pos"], f["size"]) == (e["pos"], e["size"]) == (0, 260)     # full: wraps next
+    assert torch.equal(f["data"], e["data"])
+
+
+def test_asking_for_fewer_steps_than_trained_changes_nothing(tmp_path):
+    cfg = _cfg()
+    train(cfg, "uniform", 160, 0, tmp_path / "r")
+    before = {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()}
+    again = train(cfg, "uniform", 60, 0, tmp_path / "r")      # the checkpoint holds 160 rows
+    assert again.steps == 160
+    assert {p.name: p.read_bytes() for p in (tmp_path / "r").iterdir()} == before
+    agent, _ = load_agent(tmp_path / "r")
+    assert torch.equal(_params(agent), _params(again.agent))
+
+
 def test_resume_refuses_a_different_configuration(tmp_path):
     train(_cfg(), "uniform", 60, 0, tmp_path / "r")
     with pytest.raises(TrainingError, match=r"different ddpg\.gamma \(0\.99, now 0\.9\)"):
