@@ -17,7 +17,10 @@ edges on other letters are never marked and never used to decide traps.
   b(e) = OR_i (b_i(e) ∧ V[i]) with V before the update (Eq. (b)); taking an edge in F_i
   clears bit i, and an all-zero result resets to full.
 * **E-sets** (Eq. (E)): the realizable letters on marked edges out of q under V, as cubes
-  with the unrealizable letters as don't-cares.
+  with the unrealizable letters as don't-cares. A marked ε-edge q → q' counts as the marked
+  letter edges of q' it leads to (ε-closure; ε-edges go Q_N → Q_D only, so one level): without
+  it a Q_N state whose only progress is an ε-jump would have an empty E, and R_p would pay
+  r_n · 0, the best non-goal reward, wherever the robot is. So E is empty only at a trap.
 """
 
 from __future__ import annotations
@@ -118,8 +121,17 @@ class AnnotatedLDBA:
         return self._cached("next_v", build)
 
     def e_letters(self) -> np.ndarray:
-        """(2**m, n, 2**k) bool: the letters of E under (q, v): marked and realizable."""
-        return self._cached("e_letters", lambda: self.marked() & self.letters[None, None, :])
+        """(2**m, n, 2**k) bool: the letters of E under (q, v): realizable and marked, out of
+        q or out of the target of a marked ε-edge of q (module docstring)."""
+        def build():
+            direct = self.marked() & self.letters[None, None, :]
+            out = direct.copy()
+            eps = self.ldba.eps_edges()
+            if len(eps):
+                via = self.marked_eps()[:, :, None] & direct[:, eps[:, 1]]
+                np.logical_or.at(out, (slice(None), eps[:, 0]), via)
+            return out
+        return self._cached("e_letters", build)
 
     def e_cubes(self, q: int, v: int) -> list[Cube]:
         """E's letters at (q, v) as a DNF of cubes (pos_mask, neg_mask); Σ∖Σ_W don't-care."""

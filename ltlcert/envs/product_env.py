@@ -11,7 +11,8 @@ mask, full = 2**m − 1 at episode start). One step with action a:
    ``r_d`` if q' is a trap; else ``r_g`` if b(e) = 1 under V *before* the update; else
    ``r_n · d(x, E)`` with E the set of positions whose label takes a marked edge out of q under
    V (``annotated.e_cubes(q, V)``) and x the position of s (``distance_from="s"``, default) or
-   of s' (``"s_next"``). If E is empty (only possible from a trap) d = 0;
+   of s' (``"s_next"``). E includes what marked ε-edges of q lead to (ε-closure), so it is
+   empty only at a trap, where d = 0;
 4. V' = next_v[V, q, σ] (clear the bits of the acceptance sets e belongs to; reset to full
    when all are cleared);
 5. ``terminated`` when q' is a trap (no bootstrap), ``truncated`` at ``max_steps`` (bootstrap).

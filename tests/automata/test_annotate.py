@@ -5,10 +5,13 @@ from __future__ import annotations
 import networkx as nx
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from ltlcert.automata import LDBA, annotate, check_ldba, exclusive_letters, translate
 from ltlcert.automata.guards import cubes_letters
 from ltlcert.errors import AutomatonError
+from ltlcert.testing import formulas
 
 
 def make(nxt, acc, eps=None, det=None, k=1) -> LDBA:
@@ -224,6 +227,33 @@ def test_e_sets_are_realizable_marked_letters_with_dont_cares():
             covered = cubes_letters(ann.e_cubes(q, v), len(aut.aps))
             assert np.array_equal(covered & w, on)  # exact on Σ_W
     assert ann.e_cubes(2, 1) == [(0, 0)]  # accepting sink: every letter ("true")
+
+
+def test_e_of_a_state_whose_progress_is_an_epsilon_jump_is_its_targets_e():
+    # 0 ∈ Q_N loops on every letter; its only marked edge is ε → 1, whose accepting loop is
+    # on a. Letter edges alone would give E(0) = ∅ (r_n · 0 everywhere: no pull towards a).
+    aut = make([[0, 0], [2, 1], [2, 2]], [[[0, 0], [0, 1], [0, 0]]],
+               eps=[(1, 2), (), ()], det=[False, True, True])
+    ann = annotate(aut)
+    assert ann.e_letters()[1, 0].tolist() == [False, True] == ann.e_letters()[1, 1].tolist()
+    assert ann.e_cubes(0, 1) == ann.e_cubes(1, 1)
+    assert not ann.e_letters()[1, 2].any()        # the sink (a trap) has none
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
+@given(formulas(("a", "b"), 4), st.integers(0, 2**16 - 1))
+def test_e_is_empty_only_at_traps(f, mask):
+    # Every non-trap state has a marked way on for every pending set (letter or ε-edge), so
+    # R_p's distance term always has a target off the traps; without ε-closure this fails
+    # (e.g. F(a R !b)).
+    aut = translate(f)
+    w = (mask >> np.arange(aut.n_letters)) & 1 == 1
+    w[0] |= not w.any()
+    ann = annotate(aut, w)
+    empty = ~ann.e_letters()[1:].any(axis=2)        # (V ≥ 1, q)
+    assert not (empty & ~ann.trap[None]).any()
+    direct = ann.marked() & w
+    assert (ann.e_letters() >= direct).all()        # ε-closure only adds letters
 
 
 def test_exclusive_letters_semantics():

@@ -231,6 +231,19 @@ def test_epsilon_jumps(hand):
     assert r.tolist() == [R_G, R_D] and term.tolist() == [False, True]  # env 1: !a → trap
 
 
+def test_distance_term_before_an_epsilon_jump_points_to_the_jumps_goal():
+    # F G a: q0 (Q_N) progresses only by its ε-edge to the state that loops on a. Before
+    # the jump, R_p must pull towards a (E(q0) = E(q1) = {a}), not pay r_n · 0 everywhere.
+    from ltlcert.envs.task import make_task
+
+    task = make_task("F G a", Workspace((-5, 5, -5, 5), {"a": (2, 3, 2, 3)}))
+    env = ProductEnv(task, 2, q_init="fixed")
+    assert env.q.tolist() == [task.ldba.initial] * 2 and task.ldba.eps[task.ldba.initial]
+    env.state = np.array([[-2.0, 2.5, 0.0], [0.0, 2.5, 0.0]])   # 4 and 2 left of a
+    _, r, *_ = env.step(np.zeros((2, 2)))
+    np.testing.assert_allclose(r, [R_N * 4.0, R_N * 2.0])
+
+
 def test_epsilon_options_empty_without_eps(hand):
     env = make_env(hand, "ex1", n=3)
     idx, tgt, alt = env.epsilon_options()
