@@ -10,6 +10,10 @@ hold (B is monotone and B(v + k·1) = B(v) + γk), so the returned values are th
 B(v) + c·(max d + min d)/2 and ``error_bound`` = c·(max d − min d)/2 ≤ c·‖d‖∞, the classical
 contraction bound. Value iteration stops as soon as that bound is ≤ ``tol``: the span of d
 shrinks much faster than its norm when the chains mix (the norm shrinks only like γ^k).
+``error_bound`` also covers floating point (``_rounding_allowance``): the rounding of the
+computed B(v), and rows whose exact sums differ from 1 by a few ulps (checked against exact
+rational solutions in the tests). Near γ = 1 this floor, ~ ulp(v*)/(1 − γ), can exceed
+``tol``: the bound then says so rather than claim ``tol``.
 """
 
 from __future__ import annotations
@@ -182,7 +186,30 @@ def _certify(mdp_t, b, groups, cs, x, gamma):
     v, q = bellman(mdp_t, b, groups, x, gamma)
     policy = greedy(q, v, groups, cs)
     values, bound = _macqueen(v, x, gamma)
-    return values, policy, bound
+    return values, policy, bound + _rounding_allowance(mdp_t, b, x, values, gamma, bound)
+
+
+def _rounding_allowance(trans: sp.csr_matrix, b: np.ndarray, x: np.ndarray,
+                        values: np.ndarray, gamma: float, bound: float) -> float:
+    """What floating point adds to the MacQueen half-width (module docstring).
+
+    Two sources. (1) The computed B(x) and d: each q = b + γ·Σ_j p_j x_j sums at most k + 2
+    terms of size ≤ ‖b‖∞ + ‖x‖∞, so it is off by e ≤ (k + 2)·u·(‖b‖∞ + ‖x‖∞) (taken as
+    2(k + 2)·eps, eps = 2u, to cover the subtraction x too); both ends of the interval move
+    by (1 + c)·e. (2) The rows' exact sums are 1 only up to δ ≤ |fl(Σ p) − 1| + k·eps, so
+    B(y + α1) = B(y) + γα holds only up to γδ|α|; the fixpoint moves by at most
+    γδ‖v*‖∞ / (1 − γ(1 + δ)). Without (1) a float fixpoint (d exactly constant) reports 0
+    while the true error is ~ulp(v*)/(1 − γ).
+    """
+    eps = np.finfo(float).eps
+    k = int(np.diff(trans.indptr).max(initial=0))
+    c = gamma / (1.0 - gamma)
+    e = 2.0 * (k + 2) * eps * (np.abs(b).max(initial=0.0) + np.abs(x).max(initial=0.0))
+    row_sums = np.asarray(trans.sum(axis=1)).ravel()
+    delta = np.abs(row_sums - 1.0).max(initial=0.0) + k * eps
+    v_norm = np.abs(values).max(initial=0.0) + bound + (1.0 + c) * e
+    drift = gamma * delta * v_norm / max(1.0 - gamma * (1.0 + delta), 1e-300)
+    return float((1.0 + c) * e + drift + eps * np.abs(values).max(initial=0.0))
 
 
 def solve_discounted(mdp: FiniteMDP, reward: str | np.ndarray, gamma: float, *,

@@ -77,6 +77,41 @@ def test_vi_bound_is_certified_and_respects_tol():
         assert np.abs(res.values - exact).max() <= res.error_bound + 1e-12
 
 
+def _exact_chain_values(mdp, policy, reward, gamma):
+    """v = (I − γP)⁻¹ r in rational arithmetic for the float model itself (small n)."""
+    from fractions import Fraction as F
+
+    p = mdp.transitions[policy].toarray()
+    n = len(policy)
+    a = [[(1 if i == j else 0) - F(gamma) * F(p[i, j]) for j in range(n)] + [F(reward[i])]
+         for i in range(n)]
+    for c in range(n):                                 # Gauss-Jordan, exact
+        piv = next(r for r in range(c, n) if a[r][c] != 0)
+        a[c], a[piv] = a[piv], a[c]
+        a[c] = [x / a[c][c] for x in a[c]]
+        for r in range(n):
+            if r != c and a[r][c] != 0:
+                a[r] = [x - a[r][c] * y for x, y in zip(a[r], a[c])]
+    return [row[n] for row in a]
+
+
+@pytest.mark.parametrize("gamma", [0.999, 0.9999, 0.99999])
+@pytest.mark.parametrize("method", METHODS)
+def test_error_bound_covers_floating_point(gamma, method):
+    # Near γ = 1 value iteration reaches a float fixpoint (d = B(x) − x exactly constant),
+    # where the MacQueen half-width alone is 0 while the true error is ~ulp(v*)/(1 − γ).
+    from fractions import Fraction as F
+
+    mdp = FiniteMDP(sp.csr_matrix(np.array([[0.3, 0.7], [0.9, 0.1], [0.5, 0.5]])),
+                    np.array([0, 2, 3]), {}, {}, initial=np.array([0]))
+    reward = np.array([1000.0, 999.0, -0.1])
+    res = solve_discounted(mdp, reward, gamma, method=method, max_iter=10**7)
+    exact = _exact_chain_values(mdp, res.policy, reward[res.policy], gamma)
+    err = max(abs(F(float(v)) - e) for v, e in zip(res.values, exact))
+    assert err <= F(res.error_bound)
+    assert res.error_bound <= 1e-9 * float(max(abs(e) for e in exact)) / (1 - gamma)
+
+
 @pytest.mark.parametrize("gamma", [0.0, 1.0, -0.5, 1.5])
 def test_gamma_outside_unit_interval(gamma):
     mdp = random_mdp(3, seed=0)
