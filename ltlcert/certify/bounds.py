@@ -132,8 +132,9 @@ def reach_profile(mdp: FiniteMDP, target: np.ndarray, k_max: int):
 
 def gamma_root(p: np.ndarray, k: int, r_g: float, M: float, C: np.ndarray,
                ell: np.ndarray | float = np.inf, iters: int = 60) -> np.ndarray:
-    """Root in (0, 1) of (★'): f(γ) = p(r_g + M)γ^k − M − (1 − γ) r_g (C + [ℓ<∞]/(1 − γ^ℓ)),
-    vectorised bisection (f is increasing); +inf where f(1⁻) ≤ 0 or C = +inf."""
+    """inf{γ ∈ [0, 1) : f(γ) > 0} for (★'): f(γ) = p(r_g + M)γ^k − M − (1 − γ) r_g (C +
+    [ℓ<∞]/(1 − γ^ℓ)) — the root in (0, 1) when f(0) < 0, else 0 — by vectorised bisection
+    (f is increasing); +inf where f(1⁻) ≤ 0 or C = +inf."""
     p, C, ell = np.broadcast_arrays(np.asarray(p, float), np.asarray(C, float),
                                     np.asarray(ell, float))
     cyc = np.isfinite(ell)
