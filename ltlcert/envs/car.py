@@ -40,7 +40,9 @@ _TWO_PI = 2.0 * np.pi
 
 def wrap_angle(theta: np.ndarray) -> np.ndarray:
     """Wrap angles to [-π, π)."""
-    return np.mod(theta + np.pi, _TWO_PI) - np.pi
+    out = np.mod(theta + np.pi, _TWO_PI) - np.pi
+    # mod can round up to exactly 2π (θ just below −π), which would give +π.
+    return np.where(out >= np.pi, out - _TWO_PI, out)
 
 
 def _bounds_tuple(bounds: Any) -> tuple[float, float, float, float]:

@@ -93,6 +93,8 @@ def test_clipping_wrapping_and_action_clip():
     assert -np.pi <= out[2, 2] < np.pi and out[2, 2] < 0  # 3.1 + 0.156 wrapped
     np.testing.assert_array_equal(car_step(s, 3 * a), out)  # actions clipped to [-1, 1]
     assert wrap_angle(np.array([np.pi]))[0] == -np.pi
+    below = np.array([np.nextafter(-np.pi, -4.0)])     # mod rounds θ + π up to 2π here
+    assert (wrap_angle(below) < np.pi).all() and (wrap_angle(below) >= -np.pi).all()
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
