@@ -5,7 +5,8 @@
 e.g. ``python experiments/scripts/pool_seeds.py example1 experiments/results/summary.json
 experiments/results/example1_seeds3-5/summary.json``. Prints, per method, every seed's rate
 on the 30 evaluation states and on the 1,000-state set, the mean ± std over all seeds, the
-pooled 95% Clopper–Pearson interval, and the gap ours − standard (Newcombe, pooled). The
+pooled 95% Clopper–Pearson interval, and the gap ours − standard (Newcombe, pooled; Welch's t
+over the per-seed rates for the seed level). The
 reports must be of the same budget and evaluation sets (checked) and of different seeds.
 """
 
@@ -15,7 +16,8 @@ import json
 import sys
 
 from ltlcert.errors import ConfigError
-from ltlcert.reproduce.stats import clopper_pearson, mean_std, newcombe_difference
+from ltlcert.reproduce.stats import (clopper_pearson, mean_std, newcombe_difference,
+                                     welch_difference)
 
 KEYS = ("steps", "episode_steps", "horizon", "n_states", "n_states_1000")
 
@@ -67,8 +69,10 @@ def main(argv: list[str]) -> int:
         for pre in ("success", "success_1000"):
             d, lo, hi = newcombe_difference(u[f"{pre}_successes"], u[f"{pre}_trials"],
                                             f[f"{pre}_successes"], f[f"{pre}_trials"])
+            _, wlo, whi = welch_difference(u[f"{pre}_per_seed"], f[f"{pre}_per_seed"])
+            seed = "" if wlo is None else f"; seed level (Welch) [{pct(wlo)}, {pct(whi)}]"
             print(f"{argv[0]} gap ours − standard ({pre}): {100 * d:+.1f} pp "
-                  f"[{pct(lo)}, {pct(hi)}]")
+                  f"[{pct(lo)}, {pct(hi)}] (pooled){seed}")
     return 0
 
 

@@ -5,7 +5,7 @@
 One row per (config, method): the paper's rate, ours on the 30 evaluation states (mean ± std
 over seeds, per seed, pooled 95% Clopper–Pearson interval), on the 1,000-state set, the
 satisfiable fraction (abstraction) and success among the satisfiable states, and the gap
-ours − standard (Newcombe interval, pooled).
+ours − standard (Newcombe interval, pooled; and Welch's t interval over the per-seed rates).
 """
 
 from __future__ import annotations
@@ -50,8 +50,11 @@ def rows(summary: dict) -> list[list[str]]:
         u = by["uniform"]
         if "gap_vs_fixed" in u:
             g, g2 = u["gap_vs_fixed"], u["gap_vs_fixed_1000"]
+            seed = (u.get("gap_vs_fixed_seeds") or {}).get("ci")
+            seed_s = "" if seed is None else f"; seed level [{pct(seed[0])}, {pct(seed[1])}]"
             out.append([stem, "gap ours − standard", "",
-                        f"{pct(g['difference'])} pp [{pct(g['ci'][0])}, {pct(g['ci'][1])}]",
+                        f"{pct(g['difference'])} pp [{pct(g['ci'][0])}, {pct(g['ci'][1])}]"
+                        + seed_s,
                         f"{pct(g2['difference'])} pp [{pct(g2['ci'][0])}, {pct(g2['ci'][1])}]",
                         "", "", ""])
     return out

@@ -10,7 +10,9 @@ Numbers per (config, method), over the seeds that finished:
   draw, evaluation seed + 1) for tight intervals;
 * ``*_over_satisfiable*`` — success among the states where the abstraction says Pmax(φ) > 0;
 * ``satisfiable_fraction`` — the fraction of the 30 states with Pmax > 0 (and of the large set);
-* ``gap_vs_fixed`` (method ``uniform``) — ours minus standard, pooled, with Newcombe's interval.
+* ``gap_vs_fixed`` (method ``uniform``) — ours minus standard, pooled, with Newcombe's interval
+  (conditional on the trained seeds); ``gap_vs_fixed_seeds`` — the same difference with Welch's
+  t interval over the per-seed rates (the seed-level question; ``ci`` None below 2 seeds).
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ import numpy as np
 
 from ltlcert.reproduce.jobs import METHODS, PAPER_SUCCESS, QUICK_LABEL, Job
 from ltlcert.reproduce.runner import is_done, load_result
-from ltlcert.reproduce.stats import clopper_pearson, mean_std, newcombe_difference
+from ltlcert.reproduce.stats import (clopper_pearson, mean_std, newcombe_difference,
+                                     welch_difference)
 from ltlcert.rl.train import atomic_write_text
 
 __all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table",
@@ -89,6 +92,10 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[
                                                 f[f"{pre}_successes"], f[f"{pre}_trials"])
                 u[f"gap_vs_fixed{pre[7:]}"] = {"difference": d, "ci": [lo, hi],
                                                "method": "Newcombe hybrid score, pooled"}
+            d, lo, hi = welch_difference(u["success_per_seed"], f["success_per_seed"])
+            u["gap_vs_fixed_seeds"] = {
+                "difference": d, "ci": None if lo is None else [lo, hi],
+                "method": "Welch t over per-seed rates (30 states)"}
     return out
 
 
@@ -205,9 +212,11 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
         f, u = by["fixed"], by["uniform"]
         gap = u.get("gap_vs_fixed")
         gap_s = "–" if not gap else f"{100 * gap['difference']:+.1f} pp {_ci(gap['ci'])}"
+        seed_gap = u.get("gap_vs_fixed_seeds")
+        seed_s = "–" if not seed_gap or seed_gap["ci"] is None else _ci(seed_gap["ci"])
         t1.append([stem, _pct(f["paper_success"]), _ms(f, "success"),
                    _ci(f.get("success_ci_pooled")), _pct(u["paper_success"]),
-                   _ms(u, "success"), _ci(u.get("success_ci_pooled")), gap_s,
+                   _ms(u, "success"), _ci(u.get("success_ci_pooled")), gap_s, seed_s,
                    f"{u['seeds']}/{f['seeds']}", f"{u['steps']:,}"])
         for m, e in (("fixed", f), ("uniform", u)):
             g = u.get("gap_vs_fixed_1000") if m == "uniform" else None
@@ -246,9 +255,13 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
     return (head
             + "### Table 1 — success rate on the 30 fixed initial states (paper's measure)\n\n"
             + "mean ± std over seeds; 95% Clopper–Pearson interval of all seeds' trials pooled;"
-              " gap = ours − standard (pooled, Newcombe 95% interval).\n\n"
+              " gap = ours − standard (pooled, Newcombe 95% interval). Pooled intervals treat"
+              " every (seed, state) trace as independent: they hold for these trained seeds."
+              " The seed-level interval (Welch t over the per-seed rates) is the one for a new"
+              " seed.\n\n"
             + format_table(["config", "paper standard", "standard", "95% CI", "paper ours",
-                            "ours", "95% CI", "gap (ours − std)", "seeds", "steps"], t1)
+                            "ours", "95% CI", "gap (ours − std)", "gap, seed level (Welch)",
+                            "seeds", "steps"], t1)
             + "\n### Table 2 — success on the large evaluation set, and per seed\n\n"
             + "per seed: rate on the 30 states with its own 95% Clopper–Pearson interval.\n\n"
             + format_table(["config", "method", "states", "success", "95% CI (pooled)",

@@ -4,6 +4,13 @@ Clopper–Pearson (1934) is the exact ("conservative") 95% interval of a binomia
 the one the paper's comparison needs with 30 trials (``ltlcert.rl.evaluate`` computes it). The gap between two methods is a
 difference of independent proportions; its interval is Newcombe's (1998, method 10) hybrid
 score interval built from the two Wilson intervals, which keeps its coverage at small n.
+
+Both treat every (seed, state) trace as an independent trial, so they are conditional on the
+seeds that were trained: they say how well *these* policies do, not how well the method does
+for a new seed. Seeds differ far more than binomial noise allows (example 1, standard: 76.7%,
+0%, 73.3%), so the seed-level question needs the per-seed rates themselves:
+:func:`welch_difference` is Welch's t interval for the difference of the mean per-seed rates
+(the 30 states held fixed). With 3 seeds per method it is wide, as it should be.
 """
 
 from __future__ import annotations
@@ -13,7 +20,7 @@ import math
 import numpy as np
 from scipy import stats
 
-__all__ = ["clopper_pearson", "wilson", "newcombe_difference", "mean_std"]
+__all__ = ["clopper_pearson", "wilson", "newcombe_difference", "welch_difference", "mean_std"]
 
 
 def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
@@ -45,6 +52,23 @@ def newcombe_difference(k1: int, n1: int, k2: int, n2: int,
     lo = d - math.sqrt((p1 - l1) ** 2 + (u2 - p2) ** 2)
     hi = d + math.sqrt((u1 - p1) ** 2 + (p2 - l2) ** 2)
     return (d, max(-1.0, lo), min(1.0, hi))
+
+
+def welch_difference(x, y, level: float = 0.95) -> tuple[float, float | None, float | None]:
+    """(d, lo, hi) for d = mean(x) − mean(y) of per-seed rates, Welch's t interval with the
+    Welch–Satterthwaite degrees of freedom; (d, None, None) with fewer than 2 seeds a side.
+    Zero spread on both sides gives the point interval (d, d)."""
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    d = float(x.mean() - y.mean())
+    if x.size < 2 or y.size < 2:
+        return (d, None, None)
+    vx, vy = x.var(ddof=1) / x.size, y.var(ddof=1) / y.size
+    se = math.sqrt(vx + vy)
+    if se == 0.0:
+        return (d, d, d)
+    df = (vx + vy) ** 2 / (vx ** 2 / (x.size - 1) + vy ** 2 / (y.size - 1))
+    half = float(stats.t.ppf(0.5 + level / 2.0, df)) * se
+    return (d, max(-1.0, d - half), min(1.0, d + half))
 
 
 def mean_std(values) -> tuple[float, float]:

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.stats import binomtest
+from scipy.stats import binomtest, ttest_ind
 
 from ltlcert.reproduce.jobs import Plan, build_jobs
 from ltlcert.reproduce.report import format_table, markdown_tables, summarize
@@ -77,6 +77,13 @@ def test_summary_schema_and_numbers(tmp_path):
     assert u["gap_vs_fixed"]["difference"] == pytest.approx(51 / 60 - 36 / 60)
     lo, hi = u["gap_vs_fixed"]["ci"]
     assert lo < u["gap_vs_fixed"]["difference"] < hi
+    # Seed level: Welch's t interval of the per-seed rates (independent: scipy's ttest_ind).
+    seeds = u["gap_vs_fixed_seeds"]
+    welch = ttest_ind(u["success_per_seed"], f["success_per_seed"], equal_var=False)
+    ci = welch.confidence_interval(0.95)
+    assert seeds["difference"] == pytest.approx(51 / 60 - 36 / 60)
+    assert seeds["ci"] == pytest.approx([max(ci.low, -1), min(ci.high, 1)])
+    assert seeds["ci"][1] - seeds["ci"][0] > hi - lo     # 2 seeds: far wider than pooled
     assert u["meets_paper"] is True and f["meets_paper"] is False
 
 
@@ -97,8 +104,10 @@ def test_markdown_tables_of_a_summary(tmp_path):
     md = markdown_tables(s, "REDUCED RUN — test")
     assert md.startswith("**REDUCED RUN — test**")
     d, lo, hi = newcombe_difference(51, 60, 36, 60)
+    wlo, whi = s["example1"]["uniform"]["gap_vs_fixed_seeds"]["ci"]
     assert (f"| example1 | 76.7% | 60.0 ± 14.1% | [46.5, 72.4] | 83.3% | 85.0 ± 7.1% | "
-            f"[73.4, 92.9] | +25.0 pp [{100 * lo:.1f}, {100 * hi:.1f}] | 2/2 | 1,000 |") in md
+            f"[73.4, 92.9] | +25.0 pp [{100 * lo:.1f}, {100 * hi:.1f}] | "
+            f"[{100 * wlo:.1f}, {100 * whi:.1f}] | 2/2 | 1,000 |") in md
     assert "| example1 | standard (fixed q₀) | 96.7% | 100.0% |" in md
     assert "s0: 50.0% [31.3, 68.7]; s1: 70.0% [50.6, 85.3]" in md
     assert md.count("### Table") == 3
