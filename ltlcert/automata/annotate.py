@@ -13,7 +13,8 @@ edges on other letters are never marked and never used to decide traps.
 * **Traps** (exact): q is a trap iff no accepting run over Σ_W starts in q, i.e. q cannot
   reach, by realizable letter edges and ε-edges, an SCC whose internal realizable edges meet
   every F_i. ``syntactic_trap[q]``: Algorithm 1's notion, g_i(q) = 0 for some i.
-* **V vector**: an int bitmask v ∈ 1..2**m−1 (bit i ⇔ V[i] = 1), full at episode start.
+* **V vector**: an int bitmask v ∈ 1..2**m−1 (bit i ⇔ V[i] = 1), full at episode start;
+  its tables have 2**m rows, so m ≤ :data:`MAX_ANNOTATED_ACC_SETS`.
   b(e) = OR_i (b_i(e) ∧ V[i]) with V before the update (Eq. (b)); taking an edge in F_i
   clears bit i, and an all-zero result resets to full.
 * **E-sets** (Eq. (E)): the realizable letters on marked edges out of q under V, as cubes
@@ -34,7 +35,12 @@ from ltlcert.automata.explicit import accepting_sccs
 from ltlcert.automata.guards import Cube, cubes_of
 from ltlcert.automata.ldba import LDBA
 
-__all__ = ["AnnotatedLDBA", "annotate", "exclusive_letters"]
+__all__ = ["AnnotatedLDBA", "annotate", "exclusive_letters", "MAX_ANNOTATED_ACC_SETS"]
+
+#: The V-vector tables (``marked``, ``next_v``, ``e_letters``) have 2**m rows of (n, 2**k)
+#: entries, so annotation refuses more acceptance sets than this (each experiment config's
+#: formula is co-safety: m = 1).
+MAX_ANNOTATED_ACC_SETS = 16
 
 
 def exclusive_letters(aps: Iterable[str], groups: Iterable[Iterable[str]]) -> np.ndarray:
@@ -207,6 +213,10 @@ def annotate(ldba: LDBA, letters: np.ndarray | None = None) -> AnnotatedLDBA:
     w = np.ones(L, dtype=bool) if letters is None else np.asarray(letters, dtype=bool)
     if w.shape != (L,):
         raise AutomatonError(f"letters must have shape ({L},), got {w.shape}")
+    if ldba.n_acc > MAX_ANNOTATED_ACC_SETS:
+        raise AutomatonError(
+            f"the LDBA has {ldba.n_acc} acceptance sets; annotation supports at most "
+            f"{MAX_ANNOTATED_ACC_SETS} (its V-vector tables have 2**m rows)")
     eps = ldba.eps_edges()
     parts = [_algorithm1(ldba, w, i, eps) for i in range(ldba.n_acc)]
     b = np.stack([p[0] for p in parts])

@@ -27,7 +27,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ltlcert.automata.ldba import LDBA
+from ltlcert.automata.ldba import LDBA, check_acc_sets
 from ltlcert.errors import TranslationLimitError
 
 __all__ = ["LazyName", "Raw", "explore", "postprocess", "product", "degeneralize", "to_ldba",
@@ -77,8 +77,10 @@ def explore(init: Hashable, letter_fn: Callable, n_letters: int, m: int, budget:
 
     ``letter_fn(key, σ) -> (key', marks)``; ``eps_fn(key) -> iterable of keys``;
     ``det_fn(key) -> bool`` (default: every state in Q_D). Raises
-    :class:`TranslationLimitError` once more than ``budget`` states are created.
+    :class:`TranslationLimitError` once more than ``budget`` states are created, or when
+    ``m`` exceeds :data:`~ltlcert.automata.ldba.MAX_ACC_SETS` (a product's sets add up).
     """
+    check_acc_sets(m, f"the {what}", TranslationLimitError)
     index: dict[Hashable, int] = {init: 0}
     keys: list[Hashable] = [init]
     nxt: list[list[int]] = []

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ltlcert.automata.guards import cubes_of, guard_to_hoa, guard_to_string
-from ltlcert.automata.ldba import LDBA, check_ldba
+from ltlcert.automata.ldba import LDBA, check_acc_sets, check_ldba
 from ltlcert.errors import AutomatonError, HOAError
 
 __all__ = ["to_hoa", "from_hoa", "EPSILON_AP", "MAX_HOA_APS", "MAX_HOA_STATES"]
@@ -37,8 +37,12 @@ __all__ = ["to_hoa", "from_hoa", "EPSILON_AP", "MAX_HOA_APS", "MAX_HOA_STATES"]
 EPSILON_AP = "epsilon"
 #: Dense letter tables have 2**k columns: refuse more propositions than this.
 MAX_HOA_APS = 16
-#: Bound on the states the LDBA construction of :func:`from_hoa` may create.
+#: Bound on the states the LDBA construction of :func:`from_hoa` may create, and on the
+#: ``States:`` count and every state number of a file (larger ones are refused before any
+#: per-state table is allocated).
 MAX_HOA_STATES = 100_000
+#: HOA's own bound on integers.
+_HOA_INT_LIMIT = 2 ** 31 - 1
 
 _PART_HEADER = "ltlcert-deterministic-part"
 _COMPOSED_HEADER = "ltlcert-composed-epsilon"
@@ -54,13 +58,10 @@ def _quote(text: str) -> str:
 
 def _letter_groups(aut: LDBA, q: int) -> dict[tuple[int, int], np.ndarray]:
     """Letter edges of q as {(target, marks): letters (2**k,) bool}."""
-    bits = aut.acc_bits()
-    groups: dict[tuple[int, int], np.ndarray] = {}
-    keys = aut.next[q].astype(np.int64) * (1 << aut.n_acc) + bits[q]
-    for key in np.unique(keys):
-        target, marks = divmod(int(key), 1 << aut.n_acc)
-        groups[(target, marks)] = keys == key
-    return groups
+    # Unique (target, marks) rows, not one packed int: target << m would overflow int64.
+    pairs = np.stack([aut.next[q].astype(np.int64), aut.acc_bits()[q]], axis=1)
+    return {(int(t), int(mk)): (pairs == (t, mk)).all(axis=1)
+            for t, mk in np.unique(pairs, axis=0)}
 
 
 def _state_edges(aut: LDBA, q: int, keep_epsilon: bool) -> list[tuple[int, int, np.ndarray]]:
@@ -291,11 +292,18 @@ class _Cursor:
             raise self.error(f"expected {what}, found {shown!r}", tok)
         return self.next()
 
-    def integer(self, what: str) -> int:
-        value = int(self.expect("INT", what).text)
-        if value >= 2 ** 31:
-            raise self.error(f"{what} {value} is too large (HOA integers are < 2**31)")
+    def integer(self, what: str, limit: int = _HOA_INT_LIMIT,
+                why: str = "HOA integers are < 2**31") -> int:
+        """The next INT token, at most ``limit``; an error names that token's line."""
+        tok = self.expect("INT", what)
+        value = int(tok.text)
+        if value > limit:
+            raise self.error(f"{what} {value} is too large ({why})", tok)
         return value
+
+    def state_number(self, what: str) -> int:
+        return self.integer(what, MAX_HOA_STATES - 1,
+                            f"at most {MAX_HOA_STATES} states are supported")
 
     def label(self) -> list[_Tok]:
         """Tokens of a ``[label-expr]`` (the opening bracket is next)."""
@@ -321,6 +329,7 @@ class _Cursor:
 
 
 _REPEATABLE = {"Start", "Alias", "properties"}
+_HEADER_ITEMS = ("STRING", "INT", "BOOL", "IDENT", "PUNCT", "ANAME")  # what a header takes
 _KNOWN_UPPER = {"HOA", "States", "Start", "AP", "Alias", "Acceptance"}
 
 
@@ -342,9 +351,12 @@ def _parse_structure(text: str, source: str | None) -> _Parsed:
             raise cur.error(f"unsupported header {head.text}: (headers starting with an "
                             f"uppercase letter change the meaning of the automaton)", head)
         if head.text == "Start":
-            out.starts.append((cur.integer("a start state"), head.line))
+            out.starts.append((cur.state_number("a start state"), head.line))
             if cur.at("&"):
                 raise cur.error("alternating automata (Start: with &) are not supported")
+            continue
+        if head.text == "States":
+            _parse_states(cur, out, head)
             continue
         if head.text == "Alias":
             alias = cur.expect("ANAME", "an alias name @...")
@@ -354,7 +366,7 @@ def _parse_structure(text: str, source: str | None) -> _Parsed:
             out.aliases.append((alias.text, toks, alias.line))
             continue
         items = []
-        while cur.peek().kind in ("STRING", "INT", "BOOL", "IDENT", "PUNCT", "ANAME"):
+        while cur.peek().kind in _HEADER_ITEMS:
             items.append(cur.next())
         out.headers[head.text] = (head.line, items)
     cur.expect("BODY", "--BODY--")
@@ -365,6 +377,15 @@ def _parse_structure(text: str, source: str | None) -> _Parsed:
     return out
 
 
+def _parse_states(cur: _Cursor, out: _Parsed, head: _Tok) -> None:
+    """``States: n``, bounded here so that no n-sized table is ever built for a huge n."""
+    count = cur.integer("the number of states", MAX_HOA_STATES,
+                        f"at most {MAX_HOA_STATES} states are supported")
+    if cur.peek().kind in _HEADER_ITEMS:
+        raise cur.error("States: takes one integer", head)
+    out.headers["States"] = (head.line, [_Tok("INT", str(count), head.line)])
+
+
 def _parse_body(cur: _Cursor, out: _Parsed) -> None:
     while cur.peek().kind == "HEADER":
         head = cur.next()
@@ -373,7 +394,7 @@ def _parse_body(cur: _Cursor, out: _Parsed) -> None:
         state = _State(line=head.line)
         if cur.at("["):
             state.label = cur.label()
-        number = cur.integer("a state number")
+        number = cur.state_number("a state number")
         if number in out.states:
             raise cur.error(f"state {number} is defined twice", head)
         if cur.peek().kind == "STRING":
@@ -382,7 +403,7 @@ def _parse_body(cur: _Cursor, out: _Parsed) -> None:
         while cur.peek().kind == "INT" or cur.at("["):
             tok = cur.peek()
             label = cur.label() if cur.at("[") else None
-            target = cur.integer("a target state")
+            target = cur.state_number("a target state")
             if cur.at("&"):
                 raise cur.error("alternating automata (universal edges with &) are not "
                                 "supported")
@@ -481,8 +502,9 @@ def _balanced(text: str) -> bool:
     return depth == 0
 
 
-def _acceptance(parsed: _Parsed) -> tuple[int, dict[int, int] | None, int]:
-    """(m, map declared set → our set or None for 'all accepting', line) of Acceptance:."""
+def _acceptance(parsed: _Parsed) -> tuple[int, dict[int, int] | None, int, int]:
+    """(m, map declared set → our set or None for 'all accepting', line, number of declared
+    sets) of Acceptance:."""
     if "Acceptance" not in parsed.headers:
         raise HOAError("the Acceptance: header is missing", None, parsed.source)
     line, items = parsed.headers["Acceptance"]
@@ -496,7 +518,7 @@ def _acceptance(parsed: _Parsed) -> tuple[int, dict[int, int] | None, int]:
         f"(Inf(0)&...&Inf(m-1)), Büchi, t and f", line, src)
     text = "".join(body)
     if text.strip("()") in ("t", "f") and _balanced(text):
-        return 1, (None if text.strip("()") == "t" else {}), line
+        return 1, (None if text.strip("()") == "t" else {}), line, declared
     atoms = re.sub(r"Inf\((\d+)\)", "#", text)
     used = [int(x) for x in re.findall(r"Inf\((\d+)\)", text)]
     # Only Inf(i) atoms joined by & (and grouped by parentheses) may remain.
@@ -505,7 +527,8 @@ def _acceptance(parsed: _Parsed) -> tuple[int, dict[int, int] | None, int]:
             or any(x >= declared for x in used):
         raise unsupported
     order = sorted(set(used))
-    return len(order), {s: j for j, s in enumerate(order)}, line
+    check_acc_sets(len(order), "Acceptance:", lambda msg: HOAError(msg, line, src))
+    return len(order), {s: j for j, s in enumerate(order)}, line, declared
 
 
 def _read(parsed: _Parsed) -> _Automaton:
@@ -532,16 +555,14 @@ def _read(parsed: _Parsed) -> _Automaton:
         if not toks:
             raise HOAError(f"alias {name} has no definition", line, src)
         aliases[name] = _eval_label(toks, K, aliases, src)
-    m, remap, acc_line = _acceptance(parsed)
+    m, remap, acc_line, n_sets = _acceptance(parsed)
     n = max([*parsed.states, *(s for s, _ in parsed.starts), -1]) + 1
-    if "States" in parsed.headers:
-        line, items = parsed.headers["States"]
-        if len(items) != 1 or items[0].kind != "INT":
-            raise HOAError("States: takes one integer", line, src)
-        declared = int(items[0].text)
-        if n > declared:
-            raise HOAError(f"state {n - 1} is out of range: States: declares {declared}", line,
-                           src)
+    if "States" in parsed.headers:  # one INT, bounded by _parse_states
+        declared = int(parsed.headers["States"][1][0].text)
+        for q, state in parsed.states.items():
+            if q >= declared:  # blame the State: line, not the header
+                raise HOAError(f"state {q} is out of range: States: declares {declared}",
+                               state.line, src)
         n = declared
     for s, line in parsed.starts:
         if s >= n:
@@ -562,8 +583,19 @@ def _read(parsed: _Parsed) -> _Automaton:
                       [acc_line] * n)
     for q, state in sorted(parsed.states.items()):
         auto.names[q], auto.lines[q] = state.name, state.line
+        _check_sets(state, n_sets, src)
         _read_state(auto, q, state, K, aliases, remap, lift0, lift1, src)
     return auto
+
+
+def _check_sets(state: _State, n_sets: int, src) -> None:
+    """Acceptance sets must be below Acceptance:'s count (HOA); dropping one would change
+    the language silently."""
+    for marks, line in [(state.marks, state.line), *((e.marks, e.line) for e in state.edges)]:
+        bad = [s for s in marks if s >= n_sets]
+        if bad:
+            raise HOAError(f"acceptance set {bad[0]} is out of range: Acceptance: declares "
+                           f"{n_sets}", line, src)
 
 
 def _read_state(auto: _Automaton, q: int, state: _State, K: int, aliases, remap, lift0, lift1,

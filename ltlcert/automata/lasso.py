@@ -16,6 +16,7 @@ from typing import Collection, Sequence
 import numpy as np
 from ltlcert.automata.explicit import reachable, strong_components
 from ltlcert.automata.ldba import LDBA, letter_of
+from ltlcert.ltl.semantics import check_letters
 
 __all__ = ["accepts"]
 
@@ -29,7 +30,8 @@ def accepts(aut: LDBA, prefix: Sequence[Collection[str]], loop: Sequence[Collect
     aut : LDBA
     prefix, loop : sequences of sets of AP names
         The lasso word; ``loop`` must be non-empty. Names outside ``aut.aps`` are ignored
-        (the automaton reads the projection of the word onto its propositions).
+        (the automaton reads the projection of the word onto its propositions). A ``str``
+        letter raises ``TypeError``, as in :func:`ltlcert.ltl.holds`.
 
     Returns
     -------
@@ -46,6 +48,9 @@ def accepts(aut: LDBA, prefix: Sequence[Collection[str]], loop: Sequence[Collect
 
     if len(loop) == 0:
         raise AutomatonError("a lasso needs a non-empty loop")
+    # The same letter check as ltl.holds, so both reject a str letter alike.
+    check_letters(prefix, "prefix")
+    check_letters(loop, "loop")
     known = set(aut.aps)
     word = np.array([letter_of(aut.aps, known.intersection(x)) for x in [*prefix, *loop]],
                     dtype=np.int64)

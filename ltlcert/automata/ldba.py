@@ -22,7 +22,19 @@ import numpy as np
 
 from ltlcert.errors import AutomatonError
 
-__all__ = ["LDBA", "check_ldba", "letter_of", "letter_set"]
+__all__ = ["LDBA", "check_ldba", "letter_of", "letter_set", "MAX_ACC_SETS",
+           "check_acc_sets"]
+
+#: Acceptance marks are int64 bitmasks (bit i ⇔ F_i) throughout the automata layer, and
+#: shifts and ``(1 << m) - 1`` must stay clear of the sign bit: at most this many sets.
+MAX_ACC_SETS = 62
+
+
+def check_acc_sets(m: int, what: str, error=AutomatonError) -> None:
+    """Raise ``error`` if ``what`` needs more acceptance sets than :data:`MAX_ACC_SETS`."""
+    if m > MAX_ACC_SETS:
+        raise error(f"{what} needs {m} acceptance sets; at most {MAX_ACC_SETS} are supported "
+                    f"(marks are 64-bit masks)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,6 +101,7 @@ class LDBA:
     def acc_bits(self) -> np.ndarray:
         """``bits[q, σ]`` = Σ_i 2**i · acc[i, q, σ]: the acceptance marks of each edge as a mask."""
         if "acc_bits" not in self._cache:
+            check_acc_sets(self.n_acc, "this LDBA")  # wider masks would wrap silently
             weights = (1 << np.arange(self.n_acc, dtype=np.int64))[:, None, None]
             bits = (self.acc.astype(np.int64) * weights).sum(axis=0)
             bits.setflags(write=False)
@@ -123,10 +136,10 @@ def letter_set(aps: tuple[str, ...] | list[str], letter: int) -> frozenset[str]:
 def check_ldba(aut: LDBA) -> None:
     """Check Definition 2 of the paper; raise :class:`AutomatonError` naming the violation.
 
-    Checks: table shapes; m ≥ 1; successors in range; a Q_D state's letter successors stay in
-    Q_D and it has no ε-edge; a Q_N state's letter successors stay in Q_N; ε-edges go from
-    Q_N to Q_D; acceptance marks only on edges inside Q_D. (Exactly one letter successor per
-    state and letter holds by construction of the dense table.)
+    Checks: table shapes; 1 ≤ m ≤ :data:`MAX_ACC_SETS`; successors in range; a Q_D state's
+    letter successors stay in Q_D and it has no ε-edge; a Q_N state's letter successors stay
+    in Q_N; ε-edges go from Q_N to Q_D; acceptance marks only on edges inside Q_D. (Exactly
+    one letter successor per state and letter holds by construction of the dense table.)
     """
     n, k = aut.n_states, len(aut.aps)
     if aut.next.ndim != 2 or aut.next.shape[1] != 1 << k:
@@ -136,6 +149,7 @@ def check_ldba(aut: LDBA) -> None:
                              f"expected bool (m, {n}, {1 << k})")
     if aut.n_acc < 1:
         raise AutomatonError("an LDBA needs at least one acceptance set (m ≥ 1)")
+    check_acc_sets(aut.n_acc, "the LDBA")
     if aut.in_deterministic_part.shape != (n,):
         raise AutomatonError("in_deterministic_part must have one entry per state")
     if len(aut.eps) != n:

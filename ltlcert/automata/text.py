@@ -51,19 +51,17 @@ def edge_groups(aut: LDBA, annotation=None) -> list[list[Edge]]:
     list (length n) of list of Edge
         Letter edges first (by target, marks), then ε-edges.
     """
-    m = aut.n_acc
     acc = aut.acc_bits()
     b = _bits(annotation.b) if annotation is not None else np.zeros_like(acc)
     eps_b = _bits(annotation.b_eps) if annotation is not None else None
     eps_index = {tuple(map(int, e)): j for j, e in enumerate(aut.eps_edges())}
     out = []
     for q in range(aut.n_states):
-        keys = (aut.next[q].astype(np.int64) << (2 * m)) | (acc[q] << m) | b[q]
-        edges = []
-        for key in np.unique(keys):
-            key = int(key)
-            edges.append(Edge(q, key >> (2 * m), keys == key, (key >> m) & ((1 << m) - 1),
-                              key & ((1 << m) - 1)))
+        # Unique (target, marks, b) rows: packing them into one int64 would overflow for
+        # large m. Rows sort by target, then marks, then b.
+        rows = np.stack([aut.next[q].astype(np.int64), acc[q], b[q]], axis=1)
+        edges = [Edge(q, int(t), (rows == (t, mk, bb)).all(axis=1), int(mk), int(bb))
+                 for t, mk, bb in np.unique(rows, axis=0)]
         for t in aut.eps[q]:
             mark = int(eps_b[eps_index[(q, t)]]) if eps_b is not None else 0
             edges.append(Edge(q, t, None, 0, mark, eps=True))

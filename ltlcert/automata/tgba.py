@@ -45,6 +45,7 @@ import numpy as np
 
 from ltlcert.automata.derivative import formula_name, implies, skey, term_implies
 from ltlcert.automata.explicit import Raw, accepting_sccs, explore, single_sink
+from ltlcert.automata.ldba import check_acc_sets
 from ltlcert.errors import TranslationLimitError
 from ltlcert.ltl.syntax import (
     AP, TRUE, And, Const, Finally, Formula, Globally, Next, Not, Or, Release, StrongRelease, Until,
@@ -102,6 +103,8 @@ class TGBA:
         self.n_letters = 1 << len(aps)
         mu = sorted({g for g in postorder(formula)
                      if isinstance(g, (Finally, Until, StrongRelease))}, key=skey)
+        # One set per F/U/M subformula: refuse before any int64 mark can wrap.
+        check_acc_sets(len(mu), "the tableau automaton", TranslationLimitError)
         self.mu = {g: i for i, g in enumerate(mu)}
         self.m = max(len(mu), 1)
         self._full = (1 << self.m) - 1 if mu else 1

@@ -76,7 +76,8 @@ def to_string(formula: Formula, *, full_parens: bool = False) -> str:
             child = item.arg
             parens = _level(child) < _UNARY_LEVEL or (full_parens and
                                                        _level(child) != _ATOM_LEVEL)
-            # "Ftrue" would lex, but Spot reads it as one proposition: keep a space there.
+            # The space is for readability only: "Ftrue" lexes as F(true) here and in Spot
+            # (whose lexer starts a proposition with F/G/X only before a digit, as in "F1").
             gap = " " if isinstance(child, Const) and not isinstance(item, Not) else ""
             parts.append(item.symbol + gap)
             push(child, parens)

@@ -17,10 +17,11 @@ from ltlcert.ltl.syntax import (
     StrongRelease, Until, WeakUntil, Xor, postorder,
 )
 
-__all__ = ["holds", "evaluate"]
+__all__ = ["holds", "evaluate", "check_letters"]
 
 
-def _check_letters(word: Sequence[Collection[str]], what: str) -> None:
+def check_letters(word: Sequence[Collection[str]], what: str) -> None:
+    """Refuse a ``str`` letter: iterating it would silently read ``"ab"`` as ``{"a", "b"}``."""
     for i, letter in enumerate(word):
         if isinstance(letter, str):
             raise TypeError(f"{what}[{i}] is the str {letter!r}; a letter is a collection of "
@@ -39,8 +40,8 @@ def evaluate(formula: Formula, prefix: Sequence[Collection[str]],
     """
     if len(loop) == 0:
         raise ValueError("the loop of a lasso word must be non-empty")
-    _check_letters(prefix, "prefix")
-    _check_letters(loop, "loop")
+    check_letters(prefix, "prefix")
+    check_letters(loop, "loop")
     word = [frozenset(x) for x in (*prefix, *loop)]
     n, start = len(word), len(prefix)
     full = (1 << n) - 1

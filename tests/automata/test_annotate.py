@@ -276,3 +276,14 @@ def test_translated_semi_deterministic_automaton_marks_its_jumps():
     assert ann.b_eps[0].all() and ann.sweep[0, aut.initial] == 1
     assert not ann.trap[aut.initial] and ann.trap.sum() == 1  # only the sink
     assert ann.marked_eps().shape == (2, 2) and ann.marked_eps()[1].all()
+
+
+def test_annotation_caps_the_number_of_acceptance_sets():
+    from ltlcert.automata.annotate import MAX_ANNOTATED_ACC_SETS
+
+    # The V-vector tables have 2**m rows: m = 17 is refused, m = 16 still works.
+    with pytest.raises(AutomatonError, match="17 acceptance sets; annotation supports at "
+                                             "most 16"):
+        annotate(make([[0, 0]], [[[1, 1]]] * (MAX_ANNOTATED_ACC_SETS + 1)))
+    ann = annotate(make([[0, 0]], [[[1, 1]]] * MAX_ANNOTATED_ACC_SETS))
+    assert ann.next_v().shape == (1 << 16, 1, 2) and (ann.next_v() == ann.full).all()

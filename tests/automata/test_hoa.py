@@ -500,6 +500,29 @@ BAD = [
     ("HOA: v1\nStart: 0\nAP: 1 \"a\"\nAcceptance: 1 Inf(0)\nltlcert-deterministic-part: 1\n"
      "ltlcert-composed-epsilon: 0 1\n--BODY--\nState: 0\n[t] 0\n[0] 1\nState: 1\n[t] 1 {0}\n"
      "--END--", 8, "do not match its ε-edges"),
+    # Counts and state numbers are bounded before any per-state table is built.
+    ("HOA: v1\nStates: 99999999999\n\nStart: 0\nAcceptance: 1 Inf(0)\n--BODY--\n--END--\n",
+     2, "number of states 99999999999 is too large .at most 100000 states"),
+    ("HOA: v1\nStates: 1\nStart: 100000\nAcceptance: 1 Inf(0)\n--BODY--\n--END--", 3,
+     "start state 100000 is too large"),
+    ("HOA: v1\nAcceptance: 1 Inf(0)\n--BODY--\nState: 100000\n--END--", 4,
+     "state number 100000 is too large"),
+    ("HOA: v1\nStates: 1 2\nAcceptance: 1 Inf(0)\n--BODY--\n--END--", 2,
+     "States: takes one integer"),
+    # The line of the offending token, not of the token after it.
+    ("HOA: v1\nStates: 1\nStart: 0\nAP: 0\nAcceptance: 1 Inf(0)\n--BODY--\nState: 0\n"
+     "[t] 99999999999\n\n\nState: 1\n--END--\n", 8, "target state 99999999999 is too large"),
+    ("HOA: v1\nAcceptance: 1 Inf(0)\n--BODY--\nState: 0\n[t] 0 {2147483648}\n\n--END--", 5,
+     "acceptance set number 2147483648 is too large .HOA integers"),
+    ("HOA: v1\nStates: 1\nStart: 0\nAcceptance: 1 Inf(0)\n--BODY--\nState: 0\n[t] 0\n"
+     "State: 3\n[t] 0\n--END--", 8, "state 3 is out of range: States: declares 1"),
+    # Acceptance sets: numbers below the declared count, at most 62 sets used.
+    ("HOA: v1\nStates: 1\nStart: 0\nAcceptance: 1 Inf(0)\n--BODY--\nState: 0\n[t] 0 {0}\n"
+     "[t] 0 {1}\n--END--", 8, "acceptance set 1 is out of range: Acceptance: declares 1"),
+    ("HOA: v1\nStates: 1\nStart: 0\nAcceptance: 0 t\n--BODY--\nState: 0 {0}\n[t] 0\n"
+     "--END--", 6, "acceptance set 0 is out of range: Acceptance: declares 0"),
+    ("HOA: v1\nAcceptance: 63 " + "&".join(f"Inf({i})" for i in range(63)) +
+     "\n--BODY--\n--END--", 2, "63 acceptance sets; at most 62"),
 ]
 
 
@@ -575,3 +598,12 @@ def test_random_ldbas_round_trip_and_language(aut, words):
         other = from_hoa(_strip_ltlcert_headers(hoa))
         for prefix, loop in words:
             assert accepts(other, prefix, loop) == accepts(aut, prefix, loop)
+
+
+def test_many_acceptance_sets_round_trip():
+    # (target, marks) used to be packed into one int64: target · 2**62 overflowed.
+    m, nxt = 62, np.array([[1, 2], [2, 0], [0, 1]])
+    acc = np.fromfunction(lambda i, q, s: (i + q + s) % 3 == 0, (m, 3, 2), dtype=int)
+    aut = LDBA(("a",), 0, nxt, acc, ((),) * 3, np.ones(3, bool))
+    back = from_hoa(to_hoa(aut))
+    assert np.array_equal(back.next, nxt) and np.array_equal(back.acc, acc)

@@ -91,3 +91,26 @@ def test_matches_simulation_on_random_deterministic_automata():
         p = int(rng.integers(0, length))
         sets = [{x for j, x in enumerate("ab"[:k]) if s >> j & 1} for s in word]
         assert accepts(aut, sets[:p], sets[p:]) == _simulate(aut, word, p)
+
+
+def test_a_str_letter_is_refused_as_by_holds():
+    from ltlcert.automata import translate
+    from ltlcert.ltl import holds, parse
+
+    # "ab" used to be read as the set {"a", "b"} of characters.
+    for check in (lambda: accepts(translate("G ab"), [], ["ab"]),
+                  lambda: holds(parse("G ab"), [], ["ab"])):
+        with pytest.raises(TypeError, match=r"loop\[0\] is the str 'ab'"):
+            check()
+    with pytest.raises(TypeError, match=r"prefix\[1\]"):
+        accepts(fg_a(), [{"a"}, "a"], [{"a"}])
+
+
+def test_more_than_62_acceptance_sets_are_refused():
+    with pytest.raises(AutomatonError, match="63 acceptance sets; at most 62"):
+        make("a", [[0, 0]], [[[1, 1]]] * 63)
+    unchecked = LDBA(("a",), 0, np.zeros((1, 2), np.int64), np.ones((64, 1, 2), bool), ((),),
+                     np.ones(1, bool))
+    with pytest.raises(AutomatonError, match="64 acceptance sets"):
+        accepts(unchecked, [], [{"a"}])  # int64 masks would wrap: refuse, never guess
+    assert accepts(make("a", [[0, 0]], [[[1, 1]]] * 62), [], [set()])

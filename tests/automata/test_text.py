@@ -123,3 +123,15 @@ def test_edge_groups_cover_each_letter_once():
         letters = sum(e.letters.astype(int) for e in edges if not e.eps)
         assert (letters == 1).all()
         assert sorted(e.target for e in edges if e.eps) == sorted(aut.eps[q])
+
+
+def test_listing_with_many_acceptance_sets():
+    from ltlcert.automata import LDBA, check_ldba
+
+    # Packing (target, marks, b) into one int64 used to overflow for m ≥ 32.
+    m, nxt = 62, np.array([[1, 2], [2, 0], [0, 1]])
+    acc = np.fromfunction(lambda i, q, s: (i + q + s) % 3 == 0, (m, 3, 2), dtype=int)
+    aut = LDBA(("a",), 0, nxt, acc, ((),) * 3, np.ones(3, bool))
+    check_ldba(aut)
+    got_nxt, got_acc, _, _, _ = _tables_from_text(to_text(aut), aut)
+    assert np.array_equal(got_nxt, nxt) and np.array_equal(got_acc, acc)

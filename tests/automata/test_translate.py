@@ -243,3 +243,27 @@ def test_output_does_not_depend_on_the_hash_seed():
                              env=env, timeout=120, check=True)
         digests.add(out.stdout.strip())
     assert len(digests) == 1
+
+
+def _cubes(count):
+    """``count`` distinct cubes over a, b, c, d (partial ones too: 80 exist)."""
+    import itertools
+
+    out = []
+    for signs in itertools.product((None, False, True), repeat=4):
+        lits = [p if v else f"!{p}" for p, v in zip("abcd", signs) if v is not None]
+        out += [" & ".join(lits)] if lits else []
+    return out[:count]
+
+
+def test_more_than_62_acceptance_sets_raise_translation_limit_error():
+    # Marks are int64 masks: 64 sets used to give an automaton accepting nothing.
+    every_letter = [{p for i, p in enumerate("abcd") if s >> i & 1} for s in range(16)]
+    ok = translate(" & ".join(f"GF({c})" for c in _cubes(62)))
+    assert ok.n_acc == 62 and accepts(ok, [], every_letter)
+    for count in (63, 64):
+        with pytest.raises(TranslationLimitError, match="acceptance sets; at most 62"):
+            translate(" & ".join(f"GF({c})" for c in _cubes(count)))
+    # The tableau has one set per U subformula (and the F): 64 used to raise OverflowError.
+    with pytest.raises(TranslationLimitError, match="tableau automaton needs 64 acceptance"):
+        translate("F G (" + "a U (" * 63 + "b" + ")" * 63 + ")")
