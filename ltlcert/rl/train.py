@@ -6,7 +6,13 @@ replay buffer slice and networks, in lockstep: each loop iteration is one enviro
 one gradient update per member (``ddpg.updates_per_step``). Member k's networks start from seed
 ``seed + k``; the environment streams, the exploration noise and the minibatch indices come
 from generators seeded with ``seed``, so a run is reproducible from (config, method, seed, S)
-— bit for bit, also across an interruption and ``resume``.
+— bit for bit, also across an interruption and ``resume``. Two overlaps of these streams are
+known and kept, because changing them would change every committed result: the minibatch
+generator (``torch.Generator().manual_seed(seed)``) replays the stream member 0's weights were
+drawn from (uniform weights there, ``randint`` row indices here: no correlation that matters),
+and member k of seed s starts from the same networks as member 0 of seed s + k (its
+environment, noise and minibatches differ). So ``--seed 0 --seeds 3`` and ``--seed 1`` share
+initial networks; use seeds that are K apart for unrelated batched runs.
 
 The run directory holds
 
