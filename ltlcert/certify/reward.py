@@ -104,6 +104,11 @@ def shaped_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, *, r_g: 
                          f"r_n={r_n}, r_d={r_d}")
     if trap_semantics not in TRAP_SEMANTICS:
         raise ModelError(f"trap_semantics must be one of {TRAP_SEMANTICS}, got {trap_semantics!r}")
+    if not prod.tracks_v and prod.ldba.n_acc > 1:
+        # b(e) and E depend on V once m ≥ 2: a product without V would pay r_g for sets
+        # already visited (and Lemma 1's progress would be wrong).
+        raise ModelError(f"R_p needs V: the LDBA has {prod.ldba.n_acc} acceptance sets, build "
+                         f"the product with track_v=True")
     cs = prod.choice_state
     s, q, v = prod.state_s[cs], prod.state_q[cs], prod.state_v[cs]
     if not prod.tracks_v:

@@ -108,3 +108,14 @@ def test_bound_is_sound_on_random_instances():
                     assert ok[covered].all(), (seed, formula, r_g, gamma)
                     checked += int(covered.sum())
     assert checked > 100
+
+
+def test_shaped_reward_refuses_a_product_without_v_for_two_sets():
+    from ltlcert.errors import ModelError
+    from ltlcert.mdp.product import product
+
+    inst = _instance(3, "GF a & GF b")
+    flat = product(random_mdp(4, choices=(1, 2), successors=2, label_prob=0.4, seed=3),
+                   inst.prod.ldba, track_v=False)
+    with pytest.raises(ModelError, match="R_p needs V: the LDBA has 2 acceptance sets"):
+        shaped_reward(flat, inst.marks, inst.distance, r_g=10.0, r_n=-0.5)
