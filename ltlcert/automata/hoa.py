@@ -32,7 +32,7 @@ from ltlcert.automata.guards import cubes_of, guard_to_hoa, guard_to_string
 from ltlcert.automata.ldba import LDBA, check_acc_sets, check_ldba
 from ltlcert.errors import AutomatonError, HOAError
 
-__all__ = ["to_hoa", "from_hoa", "EPSILON_AP", "MAX_HOA_APS", "MAX_HOA_STATES"]
+__all__ = ["to_hoa", "from_hoa", "EPSILON_AP", "MAX_HOA_APS", "MAX_HOA_STATES", "MAX_HOA_TABLE"]
 
 EPSILON_AP = "epsilon"
 #: Dense letter tables have 2**k columns: refuse more propositions than this.
@@ -41,6 +41,8 @@ MAX_HOA_APS = 16
 #: ``States:`` count and every state number of a file (larger ones are refused before any
 #: per-state table is allocated).
 MAX_HOA_STATES = 100_000
+#: Bound on states × letters of the dense tables (``next[q, σ]``: 8 bytes each, 256 MiB).
+MAX_HOA_TABLE = 1 << 25
 #: HOA's own bound on integers.
 _HOA_INT_LIMIT = 2 ** 31 - 1
 
@@ -570,6 +572,10 @@ def _read(parsed: _Parsed) -> _Automaton:
     e = ap_names.index(EPSILON_AP) if EPSILON_AP in ap_names else None
     aps = tuple(p for p in ap_names if p != EPSILON_AP)
     k = len(aps)
+    if n << k > MAX_HOA_TABLE:     # each bound alone allows 100,000 × 2**16 entries
+        raise HOAError(f"{n} states × 2**{k} letters exceed the {MAX_HOA_TABLE:,} entries "
+                       f"of a dense transition table", parsed.headers.get("AP", (None,))[0],
+                       src)
     # Letter σ over our aps ↔ letter over the declared APs with the ε bit cleared / set.
     sigma = np.arange(1 << k)
     if e is None:

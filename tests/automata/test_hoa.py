@@ -523,6 +523,9 @@ BAD = [
      "--END--", 6, "acceptance set 0 is out of range: Acceptance: declares 0"),
     ("HOA: v1\nAcceptance: 63 " + "&".join(f"Inf({i})" for i in range(63)) +
      "\n--BODY--\n--END--", 2, "63 acceptance sets; at most 62"),
+    # Each bound alone would allow a 100,000 × 2**16 dense table.
+    ("HOA: v1\nStates: 1000\nStart: 0\nAP: 16 " + " ".join(f'"p{i}"' for i in range(16))
+     + "\nAcceptance: 1 Inf(0)\n--BODY--\n--END--", 4, "1000 states × 2\\*\\*16 letters exceed"),
 ]
 
 
