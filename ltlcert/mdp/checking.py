@@ -28,7 +28,7 @@ class PmaxResult:
     values : (n_states,) — per MDP state (per product state if a product was given);
     policy : (n_product_states,) int — product choice per product state (optimal for pmax);
     product : the ProductMDP the values refer to; product_values (n_product_states,);
-    error_bound : certified bound on ‖values − exact‖∞ (up to 1e-14 rounding); iterations;
+    error_bound : certified bound on ‖values − exact‖∞ (rounding included); iterations;
     time_s; solver: "product", "product without V" or "layers". After the layered solver (co-safety automata) ``product``, ``product_values`` and
     ``policy`` are built on first access (the solve itself needs no product), as is the
     V-product after the solve without V.

@@ -18,8 +18,10 @@ Layout (as Storm writes it)::
 
 Storm adds a state's reward to each of its choices' action rewards; ltlcert keeps the sum
 as the per-choice reward. The label ``init`` marks the initial states (it is not kept as a
-label). Non-integer action names are numbered in order of first appearance. DRN lists the
-labels of each state, so a label that holds in no state is not written (as in Storm).
+label): Storm's initial states are by definition the states labelled ``init``, so a model
+with its own label ``init`` cannot be written (``DRNError``; rename the label). Non-integer
+action names are numbered in order of first appearance. DRN lists the labels of each state,
+so a label that holds in no state is not written (as in Storm).
 """
 
 from __future__ import annotations
@@ -265,7 +267,23 @@ class _Parser:
 
 
 def drn_text(mdp: FiniteMDP) -> str:
-    """The DRN text of ``mdp`` (action rewards only; initial states labelled ``init``)."""
+    """The DRN text of ``mdp`` (action rewards only; initial states labelled ``init``).
+
+    Raises DRNError if ``mdp`` has a label ``init`` that holds somewhere (module doc).
+    """
+    return _drn_text(mdp, None)
+
+
+def _check_labels(mdp: FiniteMDP, source: str | None) -> None:
+    init = mdp.labels.get("init")
+    if init is not None and init.any():
+        # It would be read back as the initial states (by ltlcert and by Storm alike).
+        raise DRNError("cannot write the label 'init': DRN and Storm use it to mark the "
+                       "initial states; rename the label", source=source)
+
+
+def _drn_text(mdp: FiniteMDP, source: str | None) -> str:
+    _check_labels(mdp, source)
     names = sorted(mdp.rewards)
     out = ["// Exported by ltlcert", "@type: MDP", "@parameters", "", "@reward_models",
            " ".join(names), "@nr_states", str(mdp.n_states), "@nr_choices", str(mdp.n_choices),
@@ -295,5 +313,6 @@ def write_drn(mdp: FiniteMDP, path: str | os.PathLike) -> None:
     """Write ``mdp`` as a DRN file (atomically: a temporary file, then ``os.replace``)."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(drn_text(mdp))
+    text = _drn_text(mdp, str(path))      # before creating any file
+    tmp.write_text(text)
     os.replace(tmp, path)

@@ -5,8 +5,20 @@ qualitative sets Prob0/Prob1 first, then the remaining states U, whose end compo
 collapsed into single states (a MEC inside U has one value), so that the quotient has no end
 components and its Bellman operator a unique fixpoint. Policy iteration with exact linear
 solves (every policy of the quotient is absorbing) then gives the values, and the bound
-``δ`` is certified by checking that x + δ is a pre-fixpoint (an upper bound of the least
-fixpoint) and x − δ a post-fixpoint (a lower bound, by uniqueness) of the quotient's operator.
+``δ`` is certified by brackets around the fixpoint μ of the quotient's (monotone) operator B:
+
+* B(u) ≤ u implies μ ≤ u (μ = lim Bᵏ(0) ≤ Bᵏ(u) ≤ u), and B(l) ≥ l implies l ≤ μ (Bᵏ(l)
+  increases to a fixpoint, and the fixpoint of an EC-free quotient is unique).
+* The inequalities must hold exactly, so the computed B is required to beat them by a slack
+  s covering its rounding (``_rounding_slack``). A tolerance the other way (B(u) ≤ u + s)
+  is unsound: it admits errors up to s × the expected time to leave U.
+* u = x + δw and l = x − δw with w = t/‖t‖∞ ∈ (0, 1], t the maximal expected time to leave
+  U (``_exit_time``). As t ≥ 1 + T_a t for every choice a, B(u) − u ≤ B(x) − x − δ/‖t‖∞ and
+  B(l) − l ≥ B(x) − x + δ/‖t‖∞: the checks succeed once δ ≳ ‖t‖∞·(‖B(x) − x‖∞ + s), the
+  classical bound, and then |x − μ| ≤ δ as w ≤ 1. (With uniform weights a state whose
+  choices all stay in U is never strict.) t only steers the search: soundness rests on the
+  checks alone.
+* Coordinates clipped at 1 (upper) or 0 (lower) need no check: values are probabilities.
 """
 
 from __future__ import annotations
@@ -24,14 +36,10 @@ from ltlcert.mdp.solve import bellman, greedy, policy_matrix, solve_linear
 
 __all__ = ["ReachResult", "max_reachability", "max_first_hit"]
 
-#: Slack for floating-point rounding in the fixpoint checks of the certificate.
-ROUNDING_SLACK = 1e-14
-
-
 @dataclass(frozen=True)
 class ReachResult:
     """``values`` (n,) Pmax(◇ T); ``policy`` (n,) an optimal memoryless choice per state;
-    ``error_bound`` certified bound on ‖values − Pmax‖∞ (up to rounding of 1e-14);
+    ``error_bound`` certified bound on ‖values − Pmax‖∞ (rounding included, module doc);
     ``prob0``/``prob1`` the qualitative sets; ``iterations`` of policy iteration."""
 
     values: np.ndarray
@@ -124,6 +132,7 @@ class _Quotient:
         self.b = rows @ np.where(u, 0.0, fixed)
         er = np.repeat(np.arange(order.size), np.diff(rows.indptr))
         in_u = u[rows.indices]
+        self.max_row = int(np.diff(rows.indptr).max(initial=0))    # for the rounding slack
         self.trans = sp.csr_matrix((rows.data[in_u], (er[in_u], qid[rows.indices[in_u]])),
                                    shape=(order.size, self.n))
         counts = np.bincount(qid[cs[order]], minlength=self.n)
@@ -150,15 +159,60 @@ def _policy_iteration_absorbing(qt: _Quotient, max_iter: int):
 
 
 def _certify_bound(qt: _Quotient, x: np.ndarray) -> float:
-    """Smallest δ in a geometric ladder such that x ± δ bracket the fixpoint (see module doc)."""
+    """The smallest δ on a ×2 ladder with B(x + δw) ≤ x + δw − s and B(x − δw) ≥ x − δw + s
+    where not clipped (module doc); 1 if none up to 1."""
+    t = _exit_time(qt)
+    w = t / t.max()
+    slack = _rounding_slack(qt)
     v, _ = bellman(qt.trans, qt.b, qt.groups, x, 1.0)
-    delta = max(4.0 * float(np.abs(v - x).max(initial=0.0)), 1e-13)
+    residual = float(np.abs(v - x).max(initial=0.0))
+    # Start about where the checks first succeed when t is the exact exit time (module doc).
+    delta = max(2.0 * (residual + slack) * float(t.max()), 1e-13)
     while delta <= 1.0:
-        upper = np.minimum(x + delta, 1.0)
-        lower = np.maximum(x - delta, 0.0)
+        upper = np.minimum(x + delta * w, 1.0)
+        lower = np.maximum(x - delta * w, 0.0)
         bu, _ = bellman(qt.trans, qt.b, qt.groups, upper, 1.0)
         bl, _ = bellman(qt.trans, qt.b, qt.groups, lower, 1.0)
-        if (bu <= upper + ROUNDING_SLACK).all() and (bl >= lower - ROUNDING_SLACK).all():
-            return delta
-        delta *= 10.0
+        if ((bu <= upper - slack) | (upper >= 1.0)).all() and \
+                ((bl >= lower + slack) | (lower <= 0.0)).all():
+            # |x − μ| ≤ δ·max w = δ, plus the rounding of x ± δw.
+            return delta + float(np.finfo(float).eps)
+        delta *= 2.0
     return 1.0
+
+
+def _rounding_slack(qt: _Quotient) -> float:
+    """A bound on the rounding of a computed B(y) for y ∈ [0, 1], k = the longest row.
+
+    b (precomputed) and b + T y each sum at most k + 1 terms whose sum is ≤ 1, so each is
+    off by ≤ (k + 1)·u: (2k + 2)·u in all. Doubled (eps = 2u) to cover the subtraction of the
+    slack itself and rows whose sums are 1 only up to a few ulps.
+    """
+    return 2.0 * (qt.max_row + 2) * float(np.finfo(float).eps)
+
+
+def _exit_time(qt: _Quotient, max_iter: int = 100) -> np.ndarray:
+    """(n,) t = max_π E[steps before leaving U] ≥ 1 (policy iteration on t = 1 + max_a T_a t;
+    finite as every policy of the quotient absorbs).
+
+    Falls back to all ones if the solve is not usable: the weights t/‖t‖∞ never decide
+    soundness (module doc), only how small a δ is found.
+    """
+    ones = np.ones(qt.trans.shape[0])
+    t = np.zeros(qt.n)
+    v, q = bellman(qt.trans, ones, qt.groups, t, 1.0)
+    policy = greedy(q, v, qt.groups, qt.choice_state)
+    with np.errstate(all="ignore"):
+        for _ in range(max_iter):
+            t = solve_linear(policy_matrix(qt.trans, policy), ones[policy], 1.0, x0=t)
+            if not np.isfinite(t).all():
+                break
+            v, q = bellman(qt.trans, ones, qt.groups, t, 1.0)
+            new = greedy(q, v, qt.groups, qt.choice_state, previous=policy,
+                         tie=1e-12 * float(np.abs(t).max(initial=1.0)))
+            if np.array_equal(new, policy):
+                break
+            policy = new
+        # B(t) ≥ t where policy iteration stopped short; t ≥ 1 up to the solve's rounding.
+        t = np.maximum(np.maximum(t, v), 1.0)
+    return t if np.isfinite(t).all() else np.ones(qt.n)

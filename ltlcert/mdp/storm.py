@@ -10,11 +10,28 @@ import re
 import numpy as np
 
 from ltlcert.errors import ModelError
+from ltlcert.ltl import (AP, And, Const, Equiv, Finally, Formula, Globally, Implies, Next, Not,
+                         Or, Release, StrongRelease, Until, WeakUntil, Xor, parse, postorder)
 from ltlcert.mdp.model import FiniteMDP
 
 __all__ = ["to_stormpy", "storm_formula", "storm_check", "storm_environment"]
 
-_STORM_KEYWORDS = {"F", "G", "X", "U", "R", "W", "M", "true", "false"}
+# Storm 1.10's LTL grammar (stormpy 2.0) has only ! & | X F G U, true/false and quoted labels
+# (checked against stormpy.parse_properties): the other connectives are rewritten into them.
+# {0}/{1} are the operands, already parenthesised unless atoms; every compound is bracketed
+# so that Storm's own precedences never matter.
+_STORM_TEMPLATES = {
+    Not: "!{0}", Next: "X {0}", Finally: "F {0}", Globally: "G {0}",
+    And: "{0} & {1}", Or: "{0} | {1}", Until: "{0} U {1}",
+    Implies: "(!{0}) | {1}",
+    Equiv: "({0} & {1}) | ((!{0}) & (!{1}))",
+    Xor: "({0} & (!{1})) | ((!{0}) & {1})",
+    Release: "!((!{0}) U (!{1}))",                 # l R r = ¬(¬l U ¬r)
+    WeakUntil: "({0} U {1}) | (G {0})",            # l W r = (l U r) | G l
+    StrongRelease: "{1} U ({0} & {1})",            # l M r = r U (l ∧ r)
+}
+# Storm's label syntax inside the quotes (others fail to parse, e.g. "x y", "a.b", "1a").
+_STORM_LABEL = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 def to_stormpy(mdp: FiniteMDP, *, all_initial: bool = False):
@@ -43,6 +60,10 @@ def to_stormpy(mdp: FiniteMDP, *, all_initial: bool = False):
     builder.add_next_values(rows, cols, vals, mdp.row_groups[:-1])
     labeling = StateLabeling(mdp.n_states)
     init = np.ones(mdp.n_states, bool) if all_initial else _mask(mdp.n_states, mdp.initial)
+    if "init" in mdp.labels and not np.array_equal(mdp.labels["init"], init):
+        # Storm's initial states are its "init" states: the label would be overwritten.
+        raise ModelError("the MDP has a label 'init', which Storm reserves for the initial "
+                         "states; rename the label")
     for name, states in {**mdp.labels, "init": init}.items():
         labeling.add_label(name)
         labeling.set_states(name, BitVector(mdp.n_states, np.flatnonzero(states).tolist()))
@@ -61,12 +82,39 @@ def _mask(n: int, idx: np.ndarray) -> np.ndarray:
     return m
 
 
-def storm_formula(ltl: str) -> str:
-    """LTL text in Spot syntax → Storm's path-formula syntax (labels in double quotes)."""
-    text = ltl.replace("->", "=>").replace("<->", "<=>")
-    return re.sub(r'"[^"]*"|\b[a-z_][A-Za-z0-9_]*\b',
-                  lambda m: m.group(0) if m.group(0).startswith('"') or m.group(0) in _STORM_KEYWORDS
-                  else f'"{m.group(0)}"', text)
+def storm_formula(ltl: str | Formula) -> str:
+    """LTL (Spot-syntax text, or a parsed Formula) → Storm's path-formula syntax.
+
+    The formula goes through ltlcert's parser, and each connective Storm lacks is rewritten
+    (``_STORM_TEMPLATES``): ``a -> b`` as ``!a | b``, ``<->``/``xor`` as disjunctions of
+    conjunctions, ``R``/``W``/``M`` through ``U`` and ``G``. These rewrites copy operands, so
+    nested ``<->``/``xor``/``W`` grow the text exponentially in their nesting depth.
+
+    Raises
+    ------
+    LTLSyntaxError
+        If the text does not parse.
+    ModelError
+        For a label Storm cannot read (it must be an identifier: letters, digits, ``_``).
+    """
+    formula = parse(ltl) if isinstance(ltl, str) else ltl
+    text: dict[Formula, str] = {}
+    for node in postorder(formula):       # children first: iterative, any depth
+        text[node] = _storm_node(node, text)
+    return text[formula]
+
+
+def _storm_node(node: Formula, text: dict[Formula, str]) -> str:
+    if isinstance(node, Const):
+        return "true" if node.value else "false"
+    if isinstance(node, AP):
+        if not _STORM_LABEL.match(node.name):
+            raise ModelError(f"label {node.name!r} cannot be written in Storm's formula syntax "
+                             "(labels there are identifiers: letters, digits, '_')")
+        return f'"{node.name}"'
+    operands = [text[c] if isinstance(c, (AP, Const)) else f"({text[c]})"
+                for c in node.children]
+    return _STORM_TEMPLATES[type(node)].format(*operands)
 
 
 def storm_environment(precision: float = 1e-10, *, relative: bool = False):

@@ -12,8 +12,7 @@ from ltlcert.mdp.storm import storm_check, storm_formula, to_stormpy
 
 from mdp_automata import FORMULAS, hand_ldba
 
-# Storm's LTL parser has no '->' between path formulas: the same formula, rewritten.
-STORM = {f: storm_formula(f.replace("a -> F b", "!a | F b")) for f in FORMULAS}
+STORM = {f: storm_formula(f) for f in FORMULAS}
 ATOL = 1e-6
 
 

@@ -6,7 +6,7 @@ import stormpy
 from hypothesis import given, settings, strategies as st
 
 from ltlcert.errors import DRNError, LtlcertError
-from ltlcert.mdp import random_mdp, read_drn, write_drn
+from ltlcert.mdp import FiniteMDP, random_mdp, read_drn, write_drn
 from ltlcert.mdp.drn import drn_text
 from ltlcert.mdp.storm import storm_check, to_stormpy
 
@@ -50,9 +50,35 @@ def test_we_read_storms_export(tmp_path):
     m = random_mdp(50, aps=("a", "b"), rewards=("r",), seed=8)
     stormpy.io.export_to_drn(to_stormpy(m), str(tmp_path / "s.drn"))
     text = (tmp_path / "s.drn").read_text()
-    assert "@value_type: double" in text and "state 0 [0] a init" in text or "init" in text
+    assert "@value_type: double" in text
+    # Storm marks exactly the initial state 0 with "init" (after the state's rewards).
+    states = [line.split() for line in text.splitlines() if line.startswith("state ")]
+    assert len(states) == 50 and [s[1] for s in states if "init" in s[2:]] == ["0"]
     # Storm prints ~10 significant digits: equal up to that rounding.
     same(m, read_drn(tmp_path / "s.drn"), atol=1e-9)
+
+
+def test_storm_reads_init_as_the_initial_states(tmp_path):
+    # Why a label "init" cannot be written: Storm's initial states are its "init" states.
+    (tmp_path / "m.drn").write_text(HEAD + GOOD.replace("state 1", "state 1 init"))
+    sm = stormpy.build_model_from_drn(str(tmp_path / "m.drn"))
+    assert list(sm.initial_states) == [0, 1] == sorted(sm.labeling.get_states("init"))
+
+
+def test_a_label_named_init_is_rejected_not_lost(tmp_path):
+    m = random_mdp(6, aps=("a",), seed=1)
+    init = np.zeros(6, dtype=bool)
+    init[[2, 3]] = True
+    m = FiniteMDP(m.transitions, m.row_groups, {**m.labels, "init": init}, m.rewards)
+    with pytest.raises(DRNError, match=r"<drn>: cannot write the label 'init'.*rename") as info:
+        drn_text(m)
+    assert isinstance(info.value, LtlcertError)
+    with pytest.raises(DRNError, match=r"m\.drn: cannot write the label 'init'"):
+        write_drn(m, tmp_path / "m.drn")
+    assert not list(tmp_path.iterdir())        # nothing half-written
+    # A label "init" that holds nowhere is dropped like every empty label.
+    empty = FiniteMDP(m.transitions, m.row_groups, {**m.labels, "init": np.zeros(6, bool)})
+    same(empty, read_drn(drn_text(empty)))
 
 
 def test_state_rewards_are_added_to_each_choice():
