@@ -23,13 +23,13 @@ import json
 import math
 import os
 import re
-import tempfile
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
 from ltlcert.errors import ConfigError, LTLSyntaxError
+from ltlcert.outputs import atomic_write_text
 
 __all__ = ["ExperimentConfig", "TaskConfig", "WorkspaceConfig", "RewardConfig",
            "DynamicsConfig", "EpisodeConfig", "TrainingConfig", "EvaluationConfig",
@@ -327,10 +327,21 @@ def _check_keys(d: Mapping, allowed: tuple[str, ...], prefix: str) -> None:
             raise ConfigError(f"unknown key '{prefix}{k}'{hint}")
 
 
+def _check_table(value: Any, key: str, source: str | None) -> None:
+    # Before any ``in`` or key iteration: on a list, string or number those crash with a
+    # TypeError or report the characters of a string as unknown keys.
+    if not isinstance(value, Mapping):
+        where = f" in {source}" if source else ""
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise ConfigError(f"{key} must be a table, got {type(value).__name__} {shown}{where}")
+
+
 def config_from_dict(data: Mapping, source: str | None = None) -> ExperimentConfig:
     """Validate plain data (a parsed TOML file) into an :class:`ExperimentConfig`."""
+    _check_table(data, "the config (its top level)", source)
     _check_keys(data, _TOP_KEYS, "")
-    if "task" not in data or "formula" not in data.get("task", {}):
+    _check_table(data.get("task", {}), "'task'", source)
+    if "task" not in data or "formula" not in data["task"]:
         raise ConfigError("missing key 'task.formula'" + (f" in {source}" if source else ""))
     parts: dict[str, Any] = {}
     for sec, cls in _SECTIONS.items():
@@ -389,14 +400,17 @@ def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | None = N
     """Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values."""
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise ConfigError(f"cannot read config {str(p)!r}: {e.strerror}") from e
+    except UnicodeDecodeError as e:    # TOML and JSON files are UTF-8 by definition
+        raise ConfigError(f"{p}: not UTF-8 text (byte {e.start}: {e.reason})") from None
     try:
         data = json.loads(text) if p.suffix == ".json" else tomllib.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
         raise ConfigError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'TOML'}: {e}"
                           ) from e
+    _check_table(data, "the config (its top level)", str(p))   # overrides index into it
     return config_from_dict(_apply_overrides(data, overrides), source=str(p))
 
 
@@ -441,11 +455,7 @@ def save_config(cfg: ExperimentConfig, path: str | os.PathLike) -> Path:
     p = Path(path)
     d = cfg.to_dict()
     text = dump_toml(d) + "\n" if p.suffix == ".toml" else json.dumps(d, indent=2) + "\n"
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, p)
-    return p
+    return atomic_write_text(p, text)
 
 
 def build_task(cfg: ExperimentConfig):

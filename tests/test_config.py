@@ -176,3 +176,67 @@ def test_on_regress_is_validated_and_kept_out_of_default_dicts():
     assert "on_regress" not in load_config("experiments/example1.toml").to_dict()["episode"]
     with pytest.raises(ConfigError, match="episode.on_regress"):
         load_config("experiments/example1.toml", {"episode.on_regress": "halt"})
+
+
+@pytest.mark.parametrize("name, text, message", [
+    ("a.toml", "task = 5\n", r"'task' must be a table, got int 5 in .*a\.toml"),
+    ("a.json", '{"task": null}', r"'task' must be a table, got NoneType None"),
+    ("a.json", "[1, 2]", r"top level\) must be a table, got list"),
+    ("a.json", '"x"', r"top level\) must be a table, got str 'x'"),
+])
+def test_non_table_top_level_or_task_names_the_key(tmp_path, name, text, message):
+    p = tmp_path / name
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=message):
+        load_config(p)
+
+
+def test_override_replacing_task_by_a_number_names_the_key(tmp_path, capsys):
+    from ltlcert.cli import main
+
+    with pytest.raises(ConfigError, match="'task' must be a table"):
+        load_config(EXP / "example1.toml", dict([parse_override("task=5")]))
+    with pytest.raises(ConfigError, match="top level"):   # overrides on a list top level
+        p = tmp_path / "l.json"
+        p.write_text("[1]")
+        load_config(p, {"reward.r_g": 1})
+    bad = tmp_path / "bad.toml"
+    bad.write_text("task = 5\n")
+    assert main(["reproduce", "--configs", str(bad), "--dry-run"]) == 2
+    assert "'task' must be a table" in capsys.readouterr().err
+
+
+def test_non_utf8_config_names_the_file(tmp_path, capsys):
+    from ltlcert.cli import main
+
+    p = tmp_path / "bom.toml"
+    p.write_bytes(b"\xff\xfename = 'x'\n")
+    with pytest.raises(ConfigError, match=r"bom\.toml: not UTF-8"):
+        load_config(p)
+    assert main(["abstract", str(p)]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
+
+
+def test_saved_configs_get_the_umask_mode_not_mkstemps_0600(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o027)
+    try:
+        p = save_config(load_config("experiments/example1.toml"), tmp_path / "c.json")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(p.stat().st_mode) == 0o640
+
+
+def test_output_dir_creates_directories_and_names_a_file_in_the_way(tmp_path):
+    from ltlcert.outputs import output_dir
+
+    assert output_dir(tmp_path / "a" / "b", "--out").is_dir()
+    f = tmp_path / "f"
+    f.write_text("")
+    for p in (f, f / "sub"):
+        with pytest.raises(ConfigError, match=f"^--out {p}: {f} is a file, not a directory$"):
+            output_dir(p, "--out")
+    assert output_dir(tmp_path / "c", "--work", create=False) == tmp_path / "c"
+    assert not (tmp_path / "c").exists()

@@ -129,6 +129,18 @@ def _sample_offsets(k: int, seed: int) -> np.ndarray:
     return u
 
 
+def _check_inputs(acts: np.ndarray, samples: int, hold: int, seed: int) -> None:
+    if acts.ndim != 2 or acts.shape[1] != 2 or len(acts) == 0:
+        raise ConfigError(f"abstraction actions must have shape (n, 2), got {acts.shape}")
+    if samples < 1 or hold < 1:
+        raise ConfigError(f"abstraction needs samples ≥ 1 and hold ≥ 1, got {samples}, {hold}")
+    # Checked here, not left to numpy (a raw ValueError for a negative seed); < 2**63 keeps
+    # it a signed 64-bit value as written to results, the bound training seeds have too.
+    if not (isinstance(seed, (int, np.integer)) and 0 <= seed < 2 ** 63):
+        raise ConfigError(f"abstraction seed must be an integer with 0 ≤ seed < 2**63, "
+                          f"got {seed!r}")
+
+
 def abstract_car(workspace: Workspace, aps: Sequence[str], grid: Grid = Grid(40, 40, 24), *,
                  actions: np.ndarray | None = None, samples: int = 8, hold: int = 3,
                  dt: float = DT, integrator: str = "rk4", seed: int = 0,
@@ -151,10 +163,7 @@ def abstract_car(workspace: Workspace, aps: Sequence[str], grid: Grid = Grid(40,
     boolean label per ap (from cell centres) and all cells as initial states.
     """
     acts = DEFAULT_ACTIONS if actions is None else np.asarray(actions, dtype=np.float64)
-    if acts.ndim != 2 or acts.shape[1] != 2 or len(acts) == 0:
-        raise ConfigError(f"abstraction actions must have shape (n, 2), got {acts.shape}")
-    if samples < 1 or hold < 1:
-        raise ConfigError(f"abstraction needs samples ≥ 1 and hold ≥ 1, got {samples}, {hold}")
+    _check_inputs(acts, samples, hold, seed)
     n, n_a, k = grid.n_cells, len(acts), int(samples)
     centres = grid.centres()
     offsets = (_sample_offsets(k, seed) - 0.5) * grid.steps           # (k, 3)

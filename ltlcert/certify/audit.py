@@ -183,14 +183,19 @@ def _pmax_values(prod: ProductMDP) -> np.ndarray:
     return np.asarray(pmax(prod.mdp, prod.ldba, product_mdp=prod).product_values, float)
 
 
-def write_json(data: dict, path: str | os.PathLike) -> Path:
-    """Write ``data`` (minus private keys) atomically as JSON."""
+def write_json(data: dict, path: str | os.PathLike, experiment: dict | None = None) -> Path:
+    """Write ``data`` (minus private keys) atomically as JSON, with the metadata a training
+    run records (``run_metadata()``: versions, git commit, platform) and, if given, the full
+    experiment config ``experiment`` (``cfg.to_dict()``) under ``"experiment"``."""
+    from ltlcert.outputs import atomic_write_text, output_dir, run_metadata
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    output_dir(path.parent, "output directory")
     clean = {k: v for k, v in data.items() if not k.startswith("_")}
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(clean, indent=1, default=_json_default))
-    os.replace(tmp, path)
+    if experiment is not None:
+        clean["experiment"] = experiment
+    clean.update(run_metadata())
+    atomic_write_text(path, json.dumps(clean, indent=1, default=_json_default) + "\n")
     return path
 
 

@@ -140,7 +140,7 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
         maps[name] = (success[0], pmax[x0], p_star[x0], ctrl, critic[0], exact)
     dest = Path(out_dir) if out_dir is not None else run_dir
     out["figure"] = str(_figure(maps["map"], map_size, task, dest / "crossval.png", out))
-    write_json(out, dest / "crossval.json")
+    write_json(out, dest / "crossval.json", meta["experiment"])   # standalone: full config
     return out
 
 

@@ -66,7 +66,7 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
         out = Path(out_dir)
         name = inst.name
         res["figure"] = str(audit_figure(res, inst, ab, out / f"audit_{name}.png"))
-        res["json"] = str(write_json(res, out / f"audit_{name}.json"))
+        res["json"] = str(write_json(res, out / f"audit_{name}.json", cfg.to_dict()))
     return res
 
 

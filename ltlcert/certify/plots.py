@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ltlcert.outputs import atomic_file
+
 __all__ = ["audit_figure", "save_figure"]
 
 
@@ -16,10 +18,9 @@ def save_figure(fig, path: str | os.PathLike) -> Path:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    os.replace(tmp, path)
     return path
 
 

@@ -28,6 +28,7 @@ from ltlcert.certify.hypotheses import check_product
 from ltlcert.certify.reward import shaped_reward
 from ltlcert.errors import ModelError
 from ltlcert.mdp.model import FiniteMDP
+from ltlcert.outputs import atomic_write_text
 
 __all__ = ["FORMULAS", "random_case", "fails_always", "shrink", "search", "replay"]
 
@@ -165,9 +166,7 @@ def _save(case: dict, out: Path, k: int) -> None:
     case["reproduce"] = f"python -m ltlcert.certify.search --replay {path}"
     case["drn"] = str(out / f"{name}.drn")
     write_drn(_mdp(case), out / f"{name}.drn")
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(case, indent=1))
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(case, indent=1))
 
 
 def replay(path: str | os.PathLike) -> dict:

@@ -33,6 +33,10 @@ def run(args) -> int:
     from ltlcert.config import build_task, load_config
 
     cfg = load_config(args.config)
+    if args.out:                          # a bad --out fails now, not after the abstraction
+        from ltlcert.mdp.drn import check_drn_target
+
+        check_drn_target(args.out)
     task = build_task(cfg)
     b = task.workspace.bounds
     grid = parse_grid(args.grid, (b.xmin, b.xmax, b.ymin, b.ymax))

@@ -17,9 +17,12 @@ __all__ = ["register"]
 
 def _floats(text: str, key: str) -> list[float]:
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise ConfigError(f"{key} must be comma-separated numbers, got {text!r}") from None
+    if not values:       # an empty sweep would fail deep inside the audit (IndexError)
+        raise ConfigError(f"{key} must list at least one number, got {text!r}")
+    return values
 
 
 def register(subparsers) -> None:
@@ -45,35 +48,51 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ltlcert.certify.audit import audit_instance, write_json
-
     gammas = _floats(args.gammas, "--gammas")
-    if args.example:
-        from ltlcert.certify.examples import EXAMPLES
-
-        inst, _ = EXAMPLES[args.example]()
-        res = audit_instance(inst, gammas, _floats(args.rg or "10,100", "--rg"))
-        if args.out_dir:
-            write_json(res, f"{args.out_dir}/audit_{args.example}.json")
-    else:
-        if not args.config:
-            raise ConfigError("ltlcert audit needs CONFIG or --example")
-        from ltlcert.abstraction.grid import parse_grid
-        from ltlcert.certify.paper import audit_config
-        from ltlcert.config import load_config
-
-        cfg = load_config(args.config)
-        b = cfg.workspace.bounds
-        res = audit_config(cfg, gammas, None if args.rg is None else _floats(args.rg, "--rg"),
-                           grid=parse_grid(args.grid, tuple(b)), hold=args.hold,
-                           samples=args.samples, trap_semantics=args.trap_semantics,
-                           out_dir=args.out_dir)
+    r_gs = None if args.rg is None else _floats(args.rg, "--rg")
+    _check_inputs(args)
+    res = (_audit_example if args.example else _audit_config)(args, gammas, r_gs)
     res.pop("_maps", None)
     if args.json:
         print(json.dumps(res, default=str))
     else:
         _print(res)
     return 0
+
+
+def _check_inputs(args) -> None:
+    """Refuse what would be silently ignored or fail only after the sweep."""
+    if args.example and args.config:
+        raise ConfigError(f"give CONFIG or --example, not both (got {args.config!r} and "
+                          f"--example {args.example})")
+    if not args.example and not args.config:
+        raise ConfigError("ltlcert audit needs CONFIG or --example")
+    if args.out_dir:
+        from ltlcert.outputs import output_dir
+
+        output_dir(args.out_dir, "--out-dir")
+
+
+def _audit_example(args, gammas: list[float], r_gs: list[float] | None) -> dict:
+    from ltlcert.certify.audit import audit_instance, write_json
+    from ltlcert.certify.examples import EXAMPLES
+
+    inst, _ = EXAMPLES[args.example]()
+    res = audit_instance(inst, gammas, [10.0, 100.0] if r_gs is None else r_gs)
+    if args.out_dir:
+        write_json(res, f"{args.out_dir}/audit_{args.example}.json")
+    return res
+
+
+def _audit_config(args, gammas: list[float], r_gs: list[float] | None) -> dict:
+    from ltlcert.abstraction.grid import parse_grid
+    from ltlcert.certify.paper import audit_config
+    from ltlcert.config import load_config
+
+    cfg = load_config(args.config)
+    grid = parse_grid(args.grid, tuple(cfg.workspace.bounds))
+    return audit_config(cfg, gammas, r_gs, grid=grid, hold=args.hold, samples=args.samples,
+                        trap_semantics=args.trap_semantics, out_dir=args.out_dir)
 
 
 def _print(res: dict) -> None:

@@ -34,13 +34,17 @@ def register(subparsers) -> None:
 
 def _run(args) -> int:
     from ltlcert.config import build_task, config_from_dict
+    from ltlcert.errors import ConfigError
     from ltlcert.rl.evaluate import evaluate
-    from ltlcert.rl.train import atomic_write_text, load_agent
+    from ltlcert.outputs import atomic_write_text
+    from ltlcert.rl.train import load_agent
 
     agent, meta = load_agent(args.run_dir)
     cfg = config_from_dict(meta["experiment"])
     ev = cfg.evaluation
     n = ev.n_initial if args.initial_states is None else args.initial_states
+    if n < 1:   # checked here: deeper down it is an internal n_envs, or a numpy error
+        raise ConfigError(f"--initial-states must be ≥ 1, got {n}")
     h = ev.horizon if args.horizon is None else args.horizon
     seeds = [meta["seed"] + k for k in range(meta["n_seeds"])]
     res = evaluate(agent, build_task(cfg), n_initial=n, horizon=h, seed=ev.seed, seeds=seeds)

@@ -15,6 +15,8 @@ import argparse
 import csv
 from pathlib import Path
 
+from ltlcert.errors import ConfigError
+
 __all__ = ["register"]
 
 
@@ -32,13 +34,15 @@ def _run(args) -> int:
     import numpy as np
 
     from ltlcert.config import build_task, config_from_dict
+    from ltlcert.outputs import output_dir
     from ltlcert.envs import initial_states
     from ltlcert.rl.evaluate import rollout
     from ltlcert.rl.plot import plot_curves, plot_trajectories
     from ltlcert.rl.train import load_agent
 
-    out = Path(args.out or args.run_dirs[0])
-    out.mkdir(parents=True, exist_ok=True)
+    if args.bins < 1:
+        raise ConfigError(f"--bins must be ≥ 1, got {args.bins}")
+    out = output_dir(args.out or args.run_dirs[0], "--out")
     traces, curves, task, cfg = {}, {}, None, None
     for run in args.run_dirs:
         agent, meta = load_agent(run)
@@ -48,10 +52,37 @@ def _run(args) -> int:
         starts = np.array(cfg.evaluation.starts or initial_states(task.workspace, 1, 0))
         r = rollout(agent, task, starts, cfg.evaluation.horizon)
         traces[label] = r["states"][0]
-        with open(Path(run) / "curves.csv", newline="") as fh:
-            curves[label] = list(csv.DictReader(fh))
+        curves[label] = _read_curves(Path(run) / "curves.csv")
     t = plot_trajectories(task.workspace, traces, out / "trajectories.png",
                           title=f"{cfg.name}: {cfg.task.formula}")
     c = plot_curves(curves, out / "curves.png", n_bins=args.bins, title=cfg.name)
     print(f"wrote {t} and {c}")
     return 0
+
+
+#: The columns of curves.csv (ltlcert.rl.train.CURVE_FIELDS) that plot_curves reads.
+_NEEDED = ("step", "member", "normalized_reward")
+
+
+def _read_curves(path: Path) -> list[dict[str, str]]:
+    """The rows of a run's curves.csv; ConfigError naming the file when it is missing or
+    lacks a column or a number the plot needs."""
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.DictReader(fh)
+            rows, header = list(reader), reader.fieldnames or []
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        why = getattr(e, "strerror", None) or e
+        raise ConfigError(f"{path}: cannot read the training curves ({why}); train first "
+                          f"(ltlcert train)") from e
+    missing = [k for k in _NEEDED if k not in header]
+    if missing:
+        raise ConfigError(f"{path}: no column {', '.join(missing)}; not written by "
+                          f"ltlcert train?")
+    for line, row in enumerate(rows, start=2):
+        try:
+            float(row["step"]), int(row["member"]), float(row["normalized_reward"])
+        except (TypeError, ValueError):
+            raise ConfigError(f"{path}, line {line}: expected numbers in "
+                              f"{', '.join(_NEEDED)}") from None
+    return rows

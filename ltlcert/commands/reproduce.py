@@ -144,17 +144,23 @@ def command_line(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ltlcert.outputs import output_dir
     from ltlcert.reproduce.jobs import build_jobs
     from ltlcert.reproduce.pipeline import reproduce
     from ltlcert.reproduce.report import console_table
     from ltlcert.reproduce.runner import is_done
 
     plan = plan_from_args(args)
-    out = Path(args.out or ("runs/quick" if plan.quick else "experiments/results"))
-    work = Path(args.work or ("runs/quick/work" if plan.quick else "runs/reproduce"))
+    # A file where a directory belongs would fail every job on its own: refuse it up front
+    # (a dry run only looks, so it creates nothing).
+    create = not args.dry_run
+    out = output_dir(args.out or ("runs/quick" if plan.quick else "experiments/results"),
+                     "--out", create)
+    work = output_dir(args.work or ("runs/quick/work" if plan.quick else "runs/reproduce"),
+                      "--work", create)
+    if args.jobs is not None and args.jobs < 1:   # only an absent --jobs means "CPU count"
+        raise ConfigError(f"--jobs must be ≥ 1, got {args.jobs}")
     n_jobs = args.jobs or os.cpu_count() or 1
-    if n_jobs < 1:
-        raise ConfigError(f"--jobs must be ≥ 1, got {n_jobs}")
     if args.dry_run:
         for j in build_jobs(plan):
             mark = "done" if is_done(work, j) else "todo"
@@ -174,7 +180,8 @@ def run(args: argparse.Namespace) -> int:
           f"{len(rep.failed)} failed, {len(rep.blocked)} blocked ({rep.wall_s:.0f} s)")
     for jid, msg in rep.failed.items():
         print(f"  FAILED {jid}: {msg}  (see {work / 'jobs' / jid / 'error.txt'})")
-    print(f"wrote {out}/summary.json, tables.md, figure1-3 PNGs (work dir: {work})")
+    written = ", ".join(p.name for p in rep.written) or "nothing (no run evaluated yet)"
+    print(f"wrote into {out}: {written} (work dir: {work})")
     # The audit and the cross-validation are extras of the report: their failures are
     # printed above but only a missing training, evaluation or abstraction fails the run.
     core = [j for j in [*rep.failed, *rep.blocked] if j.split("/")[0] not in OPTIONAL_KINDS]

@@ -19,14 +19,21 @@ Layout (as Storm writes it)::
 Storm adds a state's reward to each of its choices' action rewards; ltlcert keeps the sum
 as the per-choice reward. The label ``init`` marks the initial states (it is not kept as a
 label): Storm's initial states are by definition the states labelled ``init``, so a model
-with its own label ``init`` cannot be written (``DRNError``; rename the label). Non-integer
-action names are numbered in order of first appearance. DRN lists the labels of each state,
-so a label that holds in no state is not written (as in Storm).
+with its own label ``init`` cannot be written (``DRNError``; rename the label). A file in
+which no state is labelled ``init`` is refused (``DRNError``) rather than read with state 0
+as a guessed initial state: Storm builds such a model with no initial state at all (asking
+for its initial states fails: "The label init is invalid for the labeling of the model"),
+which a FiniteMDP cannot represent. Names are written space-separated, so label and reward
+model names with whitespace or quotes (or a label starting with ``[``, ``{`` or ``!``, which
+would read back as rewards, observations or exit rates) cannot be written (``DRNError``).
+Non-integer action names are numbered in order of first appearance. DRN lists the labels of
+each state, so a label that holds in no state is not written (as in Storm).
 """
 
 from __future__ import annotations
 
 import os
+import re
 from fractions import Fraction
 from pathlib import Path
 
@@ -34,9 +41,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from ltlcert.errors import DRNError, ModelError
+from ltlcert.outputs import atomic_write_text
 from ltlcert.mdp.model import ROW_SUM_TOLERANCE, FiniteMDP
 
-__all__ = ["read_drn", "write_drn", "drn_text"]
+__all__ = ["read_drn", "write_drn", "drn_text", "check_drn_target"]
 
 _SUPPORTED = {"MDP", "DTMC"}
 
@@ -56,9 +64,12 @@ def read_drn(source: str | os.PathLike) -> FiniteMDP:
     else:
         path = Path(source)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except OSError as err:
             raise DRNError(f"cannot read the file: {err.strerror}", source=str(path)) from err
+        except UnicodeDecodeError as err:     # Storm writes ASCII; anything else is not DRN
+            raise DRNError(f"not a UTF-8 text file (byte {err.start}: {err.reason})",
+                           source=str(path)) from None
         name = str(path)
     return _Parser(name).parse(text)
 
@@ -259,8 +270,10 @@ class _Parser:
             mask = np.zeros(n, dtype=bool)
             mask[states] = True
             lab[name] = mask
+        if not initial:   # Storm would have no initial state; state 0 would be a guess
+            raise self.error("no state is labelled 'init' (the initial states)", n_lines)
         try:
-            return FiniteMDP(trans, groups, lab, rewards, np.array(initial or [0], np.int64),
+            return FiniteMDP(trans, groups, lab, rewards, np.array(initial, np.int64),
                              np.array(actions, dtype=np.int64))
         except ModelError as err:
             raise self.error(str(err), None) from err
@@ -269,9 +282,17 @@ class _Parser:
 def drn_text(mdp: FiniteMDP) -> str:
     """The DRN text of ``mdp`` (action rewards only; initial states labelled ``init``).
 
-    Raises DRNError if ``mdp`` has a label ``init`` that holds somewhere (module doc).
+    Raises DRNError if ``mdp`` has a label ``init`` that holds somewhere, or a label or
+    reward model name that would not read back (module doc).
     """
     return _drn_text(mdp, None)
+
+
+# A name that reads back as itself: no whitespace or quotes (names are space-separated and
+# quotes are stripped on reading); a label must not start like a state's rewards "[",
+# observations "{" or exit rate "!".
+_LABEL = re.compile(r'[^\s"\[{!][^\s"]*')
+_REWARD = re.compile(r'[^\s"]+')
 
 
 def _check_labels(mdp: FiniteMDP, source: str | None) -> None:
@@ -280,6 +301,16 @@ def _check_labels(mdp: FiniteMDP, source: str | None) -> None:
         # It would be read back as the initial states (by ltlcert and by Storm alike).
         raise DRNError("cannot write the label 'init': DRN and Storm use it to mark the "
                        "initial states; rename the label", source=source)
+    _check_names(mdp, source)
+
+
+def _check_names(mdp: FiniteMDP, source: str | None) -> None:
+    for kind, names, pattern in (("label", [k for k, v in mdp.labels.items() if v.any()],
+                                  _LABEL), ("reward model", mdp.rewards, _REWARD)):
+        for name in names:
+            if not pattern.fullmatch(name):
+                raise DRNError(f"cannot write the {kind} {name!r}: DRN separates names by "
+                               "spaces, so it would not read back; rename it", source=source)
 
 
 def _drn_text(mdp: FiniteMDP, source: str | None) -> str:
@@ -310,9 +341,27 @@ def _drn_text(mdp: FiniteMDP, source: str | None) -> str:
 
 
 def write_drn(mdp: FiniteMDP, path: str | os.PathLike) -> None:
-    """Write ``mdp`` as a DRN file (atomically: a temporary file, then ``os.replace``)."""
+    """Write ``mdp`` as a DRN file, atomically: a uniquely named temporary file next to it,
+    then ``os.replace`` (readers never see half a file; two writers never share a temp file).
+
+    Raises DRNError naming ``path``, before creating anything, for a label or reward model
+    name that would not read back, if ``path`` is a directory or its directory does not
+    exist; and if it cannot be written."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     text = _drn_text(mdp, str(path))      # before creating any file
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    check_drn_target(path)
+    try:
+        atomic_write_text(path, text)
+    except OSError as err:
+        raise DRNError(f"cannot write the file: {err.strerror}", source=str(path)) from err
+
+
+def check_drn_target(path: str | os.PathLike) -> None:
+    """Raise DRNError naming ``path`` unless a DRN file can be created there: it must not be
+    a directory and its directory must exist (callers check before long work, too)."""
+    path = Path(path)
+    if path.is_dir():
+        raise DRNError("is a directory; give the name of the .drn file to write",
+                       source=str(path))
+    if not path.parent.is_dir():
+        raise DRNError(f"the directory {str(path.parent)!r} does not exist", source=str(path))

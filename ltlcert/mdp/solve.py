@@ -232,8 +232,8 @@ def solve_discounted(mdp: FiniteMDP, reward: str | np.ndarray, gamma: float, *,
     """
     gamma = check_gamma(gamma)
     b = mdp.reward_vector(reward)
-    if tol <= 0:
-        raise ModelError(f"tol must be positive, got {tol!r}")
+    if not (tol > 0 and np.isfinite(tol)):   # NaN fails every comparison: VI would never stop
+        raise ModelError(f"tol must be a finite positive number, got {tol!r}")
     start = time.perf_counter()
     solvers = {"vi": _value_iteration, "pi": _policy_iteration, "lp": _linear_program}
     if method not in solvers:

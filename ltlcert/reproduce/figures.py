@@ -17,7 +17,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ltlcert.reproduce.jobs import METHODS, Job
-from ltlcert.rl.plot import binned_curve
+from ltlcert.rl.plot import binned_curve, save_png
 from ltlcert.reproduce.runner import is_done, load_result
 
 __all__ = ["write_figures"]
@@ -77,7 +77,7 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
                  + suffix, fontsize=10)
     fig.tight_layout()
     paths.append(out / "figure1_trajectories.png")
-    fig.savefig(paths[-1], dpi=80)
+    save_png(fig, paths[-1], dpi=80, bbox_inches=None)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, len(stems), figsize=(max(4.5 * len(stems), 8), 4),
@@ -108,7 +108,7 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
                  "bin)" + suffix, fontsize=10)
     fig.tight_layout()
     paths.append(out / "figure2_reward_curves.png")
-    fig.savefig(paths[-1], dpi=80)
+    save_png(fig, paths[-1], dpi=80, bbox_inches=None)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(max(2.2 * len(stems) + 2, 8), 4))
@@ -132,6 +132,6 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
     ax.set_title("Success with pooled 95% Clopper–Pearson intervals" + suffix, fontsize=9)
     fig.tight_layout()
     paths.append(out / "figure3_success.png")
-    fig.savefig(paths[-1], dpi=80)
+    save_png(fig, paths[-1], dpi=80, bbox_inches=None)
     plt.close(fig)
     return paths

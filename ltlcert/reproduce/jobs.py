@@ -45,6 +45,9 @@ PAPER_CONFIGS = tuple(PAPER_SUCCESS)
 QUICK_LABEL = "QUICK RUN — reduced budget, not the paper's numbers"
 #: DDPG overrides of a quick run: small networks so that it takes minutes on 2 cores.
 QUICK_DDPG = {"hidden": [64, 64], "learning_starts": 500}
+#: Seeds go to torch.manual_seed (64 bits); ltlcert.rl.train.SEED_LIMIT, repeated here so
+#: that planning does not import torch.
+SEED_LIMIT = 2 ** 63
 
 
 def _repo_root() -> Path:
@@ -89,17 +92,24 @@ class Plan:
     batch_by_config: Mapping[str, int] = field(default_factory=dict)   # stem → K override
 
     def __post_init__(self) -> None:
+        # Everything a job would trip over later is checked here, before any job runs.
         if self.seeds < 1:
             raise ConfigError(f"--seeds must be ≥ 1, got {self.seeds}")
+        if not 0 <= self.seed0 <= SEED_LIMIT - self.seeds:
+            raise ConfigError(f"--seed0 must lie in [0, 2**63 - seeds], got {self.seed0}")
         if self.steps is not None and self.steps < 1:
             raise ConfigError(f"--steps must be ≥ 1, got {self.steps}")
         if self.n_tight < 1 or (self.n_eval is not None and self.n_eval < 1):
             raise ConfigError("the evaluation sets need ≥ 1 state each")
+        if self.horizon is not None and self.horizon < 2:   # None, not 0, is the default
+            raise ConfigError(f"--horizon must be ≥ 2, got {self.horizon}")
         if not self.configs:
             raise ConfigError("--configs names no configuration")
-        for name, k in {"--batch-seeds": self.batch_seeds, **self.batch_by_config}.items():
+        flags = {"--batch-seeds": self.batch_seeds,
+                 **{f"--batch-seeds {n}": k for n, k in self.batch_by_config.items()}}
+        for flag, k in flags.items():
             if not isinstance(k, int) or k < 1:
-                raise ConfigError(f"--batch-seeds {name}: must be an integer ≥ 1, got {k!r}")
+                raise ConfigError(f"{flag}: must be an integer ≥ 1, got {k!r}")
 
     def batch_for(self, stem: str) -> int:
         """Seeds per batched training run of config ``stem``."""
@@ -175,8 +185,8 @@ def build_jobs(plan: Plan) -> list[Job]:
         data = _config_data(path, overrides)
         ddpg_values = DDPGConfig.from_dict(data["ddpg"]).to_dict()
         ev = data["evaluation"]
-        n_eval = plan.n_eval or ev["n_initial"]
-        horizon = plan.horizon or ev["horizon"]
+        n_eval = ev["n_initial"] if plan.n_eval is None else plan.n_eval
+        horizon = ev["horizon"] if plan.horizon is None else plan.horizon
         sets = {"eval": [n_eval, ev["seed"]], "tight": [plan.n_tight, ev["seed"] + 1]}
         sat_id = f"satisfiable/{stem}"
         jobs.append(Job(sat_id, "satisfiable", {"config": data, "sets": sets,

@@ -18,7 +18,7 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
     """What every output of a reproduction records: command, commit, versions, budget."""
     import scipy
 
-    from ltlcert.rl.train import run_metadata
+    from ltlcert.outputs import run_metadata
 
     rm = run_metadata()
     steps = plan.steps or 1_000_000
@@ -71,5 +71,6 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     meta["label"] = _finished_label(plan, jobs, done)
     meta["jobs"] = {"total": len(jobs), "ran": len(rep.ran), "skipped": len(rep.skipped),
                     "failed": rep.failed, "blocked": rep.blocked}
-    summary = write_report(jobs, Path(work), Path(out), meta, figures=figures)
+    summary = write_report(jobs, Path(work), Path(out), meta, figures=figures,
+                           written=rep.written)
     return summary, rep

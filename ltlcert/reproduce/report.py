@@ -27,7 +27,7 @@ from ltlcert.reproduce.jobs import METHODS, PAPER_SUCCESS, QUICK_LABEL, Job
 from ltlcert.reproduce.runner import is_done, load_result
 from ltlcert.reproduce.stats import (clopper_pearson, mean_std, newcombe_difference,
                                      welch_difference)
-from ltlcert.rl.train import atomic_write_text
+from ltlcert.outputs import atomic_write_text
 
 __all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table",
            "console_table", "run_label"]
@@ -290,9 +290,10 @@ def console_table(summary: Mapping[str, Any], label: str | None = None) -> str:
 
 # -- files ------------------------------------------------------------------------------------
 def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, Any],
-                 figures: bool = True) -> dict[str, Any]:
+                 figures: bool = True, written: list[Path] | None = None) -> dict[str, Any]:
     """Write ``summary.json``, ``tables.md``, ``run.json`` and the figures into ``out``
-    (unless no run has been evaluated yet and ``out`` already holds a report)."""
+    (unless no run has been evaluated yet and ``out`` already holds a report); the paths
+    written are appended to ``written``, so that the caller reports what it did."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(jobs, work, meta)
@@ -305,8 +306,11 @@ def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, 
                  f"Command: `{meta.get('command', '')}`  \ncommit: `{meta.get('git_commit')}`"
                  f"\n\n" + markdown_tables(summary, meta.get("label")))
     atomic_write_text(out / "run.json", json.dumps(dict(meta), indent=1, sort_keys=True) + "\n")
+    paths = [out / "summary.json", out / "tables.md", out / "run.json"]
     if figures:
         from ltlcert.reproduce.figures import write_figures
 
-        write_figures(jobs, work, out, summary, meta.get("label"))
+        paths += write_figures(jobs, work, out, summary, meta.get("label"))
+    if written is not None:
+        written += paths
     return summary

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -27,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from ltlcert.errors import ConfigError
+from ltlcert.outputs import atomic_write_json
 from ltlcert.reproduce.jobs import Job, topological
 
 __all__ = ["run_jobs", "RunReport", "execute", "is_done", "load_result", "job_dir",
@@ -41,13 +41,8 @@ def job_dir(work: Path, job_id: str) -> Path:
 
 
 def _atomic_json(path: Path, data: Any) -> None:
-    """Write JSON atomically (tmp file in the same dir, then os.replace); kept here rather
-    than importing ``ltlcert.rl.train``'s writer so that a worker need not import torch."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    atomic_write_json(path, data, indent=1, sort_keys=True)
 
 
 def is_done(work: Path, job: Job) -> bool:
@@ -194,13 +189,15 @@ def make_backend(name: str, n_jobs: int, address: str | None = None):
 # -- scheduling -------------------------------------------------------------------------------
 @dataclass
 class RunReport:
-    """Which jobs ran now, were already done, failed (id → message) or could not run."""
+    """Which jobs ran now, were already done, failed (id → message) or could not run;
+    ``written``: the report files written afterwards (``pipeline.reproduce``)."""
 
     ran: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     blocked: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    written: list[Path] = field(default_factory=list)
 
     @property
     def complete(self) -> bool:

@@ -32,7 +32,11 @@ import torch
 from ltlcert.errors import ConfigError
 from ltlcert.rl.networks import BatchedMLP
 
-__all__ = ["DDPGConfig", "DDPG", "FlatAdam", "ExplorationNoise", "Batch"]
+__all__ = ["DDPGConfig", "DDPG", "FlatAdam", "ExplorationNoise", "Batch", "MAX_HIDDEN"]
+
+#: Widest hidden layer accepted: far above any useful size here (the DDPG paper's is 400),
+#: low enough that a typo like 100000000 is an error, not an out-of-memory crash.
+MAX_HIDDEN = 65536
 
 
 @dataclass(frozen=True)
@@ -91,6 +95,7 @@ class DDPGConfig:
     def __post_init__(self) -> None:
         _check_positive(self, ("tau", "actor_lr", "critic_lr", "noise_sigma", "ou_dt",
                                "final_init"), allow_zero=("noise_sigma",))
+        _check_finite(self)
         for key in ("batch_size", "buffer_size", "updates_per_step", "threads"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"ddpg.{key} must be ≥ 1, got {getattr(self, key)}")
@@ -109,9 +114,9 @@ class DDPGConfig:
         if self.noise not in ("ou", "gaussian", "none"):
             raise ConfigError(f"ddpg.noise must be 'ou', 'gaussian' or 'none', "
                               f"got {self.noise!r}")
-        if not self.hidden or any(h < 1 for h in self.hidden):
-            raise ConfigError(f"ddpg.hidden must be a non-empty list of positive widths, "
-                              f"got {list(self.hidden)}")
+        if not self.hidden or any(not 1 <= h <= MAX_HIDDEN for h in self.hidden):
+            raise ConfigError(f"ddpg.hidden must be a non-empty list of widths in "
+                              f"[1, {MAX_HIDDEN}], got {list(self.hidden)}")
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None) -> "DDPGConfig":
@@ -149,6 +154,15 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
         return tuple(value)
     want = getattr(hint, "__name__", None) or "list of int"
     raise ConfigError(f"{key} must be {want}, got {value!r} ({type(value).__name__})")
+
+
+def _check_finite(cfg: DDPGConfig) -> None:
+    # NaN passes every range check (nan < 0 is False) and inf passes the one-sided ones.
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        finite = isinstance(v, (int, float)) and math.isfinite(v)
+        if f.type in (float, "float") and not finite:
+            raise ConfigError(f"ddpg.{f.name} must be a finite number, got {v!r}")
 
 
 def _check_positive(cfg: DDPGConfig, keys: tuple[str, ...], allow_zero=()) -> None:

@@ -16,7 +16,9 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["plot_trajectories", "plot_curves", "binned_curve"]
+from ltlcert.outputs import atomic_file
+
+__all__ = ["plot_trajectories", "plot_curves", "binned_curve", "save_png"]
 
 _COLOURS = ("black", "red", "tab:blue", "tab:green", "tab:orange", "tab:purple")
 
@@ -30,13 +32,13 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path: str | os.PathLike) -> Path:
-    """Atomic PNG write (temporary file in the same directory, then os.replace)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=120, bbox_inches="tight")
-    os.replace(tmp, path)
-    return path
+def save_png(fig, path: str | os.PathLike, dpi: int = 120, bbox_inches: str | None = "tight"
+             ) -> Path:
+    """Atomic PNG write (temporary file in the same directory, then os.replace), so that a
+    kill never leaves half a figure; shared by the reproduction's figures."""
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches=bbox_inches)
+    return Path(path)
 
 
 def plot_trajectories(workspace, traces: Mapping[str, np.ndarray], path: str | os.PathLike,
@@ -73,7 +75,7 @@ def plot_trajectories(workspace, traces: Mapping[str, np.ndarray], path: str | o
     ax.legend(loc="lower right", fontsize=8)
     if title:
         ax.set_title(title)
-    out = _save(fig, path)
+    out = save_png(fig, path)
     plt.close(fig)
     return out
 
@@ -132,6 +134,6 @@ def plot_curves(curves: Mapping[str, Sequence[Mapping[str, float]]], path: str |
     ax.legend()
     if title:
         ax.set_title(title)
-    out = _save(fig, path)
+    out = save_png(fig, path)
     plt.close(fig)
     return out

@@ -36,10 +36,7 @@ import csv
 import io
 import json
 import os
-import platform
 import signal
-import subprocess
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -48,16 +45,18 @@ import numpy as np
 import torch
 
 from ltlcert.errors import ConfigError, TrainingError
+from ltlcert.outputs import atomic_file, atomic_write_text, output_dir, run_metadata
 from ltlcert.rl.buffer import ReplayBuffer
 from ltlcert.rl.ddpg import DDPG, DDPGConfig, ExplorationNoise
 from ltlcert.rl.epsilon import choose_epsilon_jumps
 
-__all__ = ["train", "TrainResult", "load_agent", "run_metadata", "CURVE_FIELDS",
-           "atomic_write_text"]
+__all__ = ["train", "TrainResult", "load_agent", "CURVE_FIELDS"]
 
 CURVE_FIELDS = ("step", "member", "seed", "episode", "return", "length",
                 "normalized_reward", "success")
 METHODS = ("fixed", "uniform")
+#: Seeds go to torch.manual_seed, which takes at most 64 bits; 63 leaves room for seed + k.
+SEED_LIMIT = 2 ** 63
 
 
 @dataclass
@@ -71,37 +70,9 @@ class TrainResult:
 
 
 # -- files --------------------------------------------------------------------------------
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temporary file in the same dir + os.replace)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def _atomic_torch_save(obj: Any, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
-def _git_commit() -> str | None:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, timeout=5)
-        return out.stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
-def run_metadata() -> dict[str, Any]:
-    """Versions and git commit recorded next to each run."""
-    import ltlcert
-
-    return {"versions": {"python": platform.python_version(), "numpy": np.__version__,
-                         "torch": torch.__version__, "ltlcert": ltlcert.__version__},
-            "git_commit": _git_commit(), "platform": platform.platform()}
+    with atomic_file(path) as tmp:
+        torch.save(obj, tmp)
 
 
 def _curves_csv(rows: list[list[float]]) -> str:
@@ -166,6 +137,9 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
         raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
     if n_seeds < 1 or steps < 1:
         raise ConfigError(f"steps and seeds must be ≥ 1, got steps={steps}, seeds={n_seeds}")
+    if not 0 <= seed <= SEED_LIMIT - n_seeds:
+        raise ConfigError(f"seed must lie in [0, 2**63 - seeds], got {seed} "
+                          f"(with {n_seeds} seed(s))")
     dcfg = DDPGConfig.from_dict(cfg.ddpg)
     task = build_task(cfg)
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
@@ -210,8 +184,7 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     steps = int(cfg.training.steps if steps is None else steps)
     seed = int(cfg.training.seed if seed is None else seed)
     dcfg, task, env, agent, buffer = _setup(cfg, method, steps, seed, n_seeds)
-    run_dir = Path(out_dir or f"runs/{cfg.name}-{method}-s{seed}")
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = output_dir(out_dir or f"runs/{cfg.name}-{method}-s{seed}", "run directory")
     meta = {"experiment": cfg.to_dict(), "ddpg": dcfg.to_dict(), "method": method,
             "steps": steps, "seed": seed, "n_seeds": n_seeds,
             "episode_steps": cfg.episode.steps_for(method)}
@@ -224,12 +197,14 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     ckpt = run_dir / "checkpoint.pt"
     if resume and ckpt.exists():
         _check_same_run(run_dir, meta)
-        state = torch.load(ckpt, weights_only=True)
+        state = _read_checkpoint(run_dir)
         done = int(state["loop"]["t"])
         if done >= steps:              # already trained as far: touch nothing, not even config
             agent.load_state_dict(state["agent"])
             return TrainResult(run_dir, agent, state["loop"]["curves"].tolist(), done)
         loop = _load(state, agent, buffer, env, rng, gen, noise)
+    elif not resume:
+        _discard_old_run(run_dir)
     atomic_write_text(run_dir / "config.json",
                       json.dumps({**meta, **run_metadata()}, indent=2) + "\n")
 
@@ -363,6 +338,13 @@ def _load(state: dict[str, Any], agent, buffer, env, rng, gen, noise) -> _Loop:
                  lp["curves"].tolist())
 
 
+def _discard_old_run(run_dir: Path) -> None:
+    """Starting over: the old checkpoint and curves must go before config.json is rewritten,
+    or a later plain (resuming) run would continue the old checkpoint under the new config."""
+    for name in ("checkpoint.pt", "curves.csv"):
+        (run_dir / name).unlink(missing_ok=True)
+
+
 def _check_same_run(run_dir: Path, meta: dict[str, Any]) -> None:
     """Resuming under another configuration would silently mix two experiments."""
     try:
@@ -396,22 +378,68 @@ def _first_difference(a: Any, b: Any, prefix: str = ""):
     return None if a == b else (prefix.rstrip("."), a, b)
 
 
+#: The config.json keys that load_agent and its callers (evaluate, plot, crossval) read.
+_META_KEYS = ("experiment", "ddpg", "method", "steps", "seed", "n_seeds")
+
+
 def load_agent(run_dir: str | os.PathLike) -> tuple[DDPG, dict[str, Any]]:
-    """The trained agent of a run directory and its ``config.json`` contents."""
+    """The trained agent of a run directory and its ``config.json`` contents.
+
+    Raises ConfigError naming the run directory when config.json or checkpoint.pt is
+    missing, unreadable, incomplete or does not fit the other."""
     run_dir = Path(run_dir)
+    meta = _read_meta(run_dir)
+    state = _read_checkpoint(run_dir)
+    try:
+        dcfg = DDPGConfig.from_dict(meta["ddpg"])
+    except ConfigError as e:
+        raise ConfigError(f"{run_dir}/config.json: {e}") from e
+    try:
+        agent = DDPG(int(state["loop"]["obs"].shape[1]), 2, dcfg,
+                     n_members=int(meta["n_seeds"]), seed=int(meta["seed"]))
+        agent.load_state_dict(state["agent"])
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError, RuntimeError) as e:
+        raise ConfigError(f"{run_dir}: checkpoint.pt does not fit its config.json "
+                          f"({_one_line(e)})") from e
+    return agent, meta
+
+
+def _read_meta(run_dir: Path) -> dict[str, Any]:
     try:
         meta = json.loads((run_dir / "config.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{run_dir}: not a training run directory (config.json: {e})") from e
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ConfigError(f"{run_dir}: not a training run directory "
+                          f"(config.json: {_one_line(e)})") from e
+    if not isinstance(meta, dict):
+        raise ConfigError(f"{run_dir}/config.json: expected a JSON object, got "
+                          f"{type(meta).__name__}")
+    missing = [k for k in _META_KEYS if k not in meta]
+    if missing:
+        raise ConfigError(f"{run_dir}/config.json: missing key(s) {', '.join(missing)}; "
+                          f"not written by ltlcert train?")
+    if not isinstance(meta["experiment"], dict) or not isinstance(meta["ddpg"], dict):
+        raise ConfigError(f"{run_dir}/config.json: 'experiment' and 'ddpg' must be objects")
+    return meta
+
+
+def _read_checkpoint(run_dir: Path) -> dict[str, Any]:
     ckpt = run_dir / "checkpoint.pt"
     if not ckpt.exists():
         raise ConfigError(f"{run_dir}: no checkpoint.pt; train first (ltlcert train)")
-    state = torch.load(ckpt, weights_only=True)
-    obs_dim = int(state["loop"]["obs"].shape[1])
-    agent = DDPG(obs_dim, 2, DDPGConfig.from_dict(meta["ddpg"]),
-                 n_members=int(meta["n_seeds"]), seed=int(meta["seed"]))
-    agent.load_state_dict(state["agent"])
-    return agent, meta
+    try:
+        state = torch.load(ckpt, weights_only=True)
+    except Exception as e:   # torch.load raises many types (pickle, zip, OS, Runtime) on junk
+        raise ConfigError(f"{ckpt}: not a readable checkpoint ({_one_line(e)}); delete it "
+                          f"and train again") from e
+    if not isinstance(state, dict):
+        raise ConfigError(f"{ckpt}: not a checkpoint of ltlcert train")
+    return state
+
+
+def _one_line(e: BaseException) -> str:
+    """The first line of an exception's message (torch's are often several lines)."""
+    text = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {text[0] if text else ''}"
 
 
 # -- progress -------------------------------------------------------------------------------

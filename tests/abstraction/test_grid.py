@@ -88,3 +88,9 @@ def test_paper_grid_under_a_minute(task1):
     ab = abstract_car(task1.workspace, task1.ldba.aps, Grid(40, 40, 24))
     assert time.perf_counter() - t < 60
     assert ab.mdp.n_states == 38400
+
+
+@pytest.mark.parametrize("seed", [-1, 2 ** 63, 1.5])
+def test_bad_seed_is_a_config_error(task1, seed):
+    with pytest.raises(ConfigError, match=r"seed must be an integer with 0 ≤ seed < 2\*\*63"):
+        abstract_car(task1.workspace, task1.ldba.aps, Grid(2, 2, 2), samples=1, seed=seed)

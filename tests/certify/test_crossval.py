@@ -73,3 +73,13 @@ def test_a_grid_size_is_laid_over_the_runs_workspace(batched_run, tmp_path, monk
     with pytest.raises(_Stop):
         crossval(run)
     assert (seen["grid"].nx, seen["grid"].ny, seen["grid"].nt) == (40, 40, 24)
+
+
+def test_standalone_crossval_json_records_metadata_and_config(batched_run, tmp_path):
+    assert main(["crossval", str(batched_run), "--grid", "4x4x2", "--map-size", "2",
+                 "--horizon", "5", "--out-dir", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "crossval.json").read_text())
+    assert set(data["versions"]) >= {"python", "numpy", "torch", "ltlcert"}
+    assert "git_commit" in data and "platform" in data
+    assert data["experiment"] == json.loads((batched_run / "config.json").read_text()
+                                            )["experiment"]

@@ -54,3 +54,18 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_bad_file_and_tol_are_one_line_errors(tmp_path, capsys):
+    _, path = model_file(tmp_path)
+    bom = tmp_path / "bom.drn"
+    bom.write_bytes(b"\xff\xfe" + open(path, "rb").read())
+    cases = [
+        (["mdp", "pmax", str(bom), "--ltl", "F a"], "bom.drn: not a UTF-8 text file"),
+        (["mdp", "discounted", path, "--reward", "r", "--gamma", ".5", "--tol", "nan"],
+         "tol must be a finite positive number, got nan"),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1 and "Traceback" not in err

@@ -150,3 +150,62 @@ def test_malformed_files_name_the_line(text, match):
 def test_missing_file_names_it(tmp_path):
     with pytest.raises(DRNError, match="nope.drn: cannot read"):
         read_drn(tmp_path / "nope.drn")
+
+
+def test_non_utf8_file_names_it(tmp_path):
+    (tmp_path / "bom.drn").write_bytes(b"\xff\xfe" + (HEAD + GOOD).encode())
+    with pytest.raises(DRNError, match=r"bom\.drn: not a UTF-8 text file"):
+        read_drn(tmp_path / "bom.drn")
+
+
+def test_no_init_state_is_refused_not_guessed(tmp_path):
+    (tmp_path / "m.drn").write_text(HEAD + GOOD.replace("state 0 init", "state 0"))
+    sm = stormpy.build_model_from_drn(str(tmp_path / "m.drn"))
+    with pytest.raises(RuntimeError, match="label init is invalid"):   # no initial state
+        sm.initial_states
+    with pytest.raises(DRNError, match=r"m\.drn, line 16: no state is labelled 'init'"):
+        read_drn(tmp_path / "m.drn")
+
+
+@pytest.mark.parametrize("labels, rewards, bad", [
+    ({"my goal": [1]}, {}, "label 'my goal'"),
+    ({'a"b': [1]}, {}, "label 'a\"b'"),
+    ({"[x]": [1]}, {}, r"label '\[x\]'"),
+    ({"": [1]}, {}, "label ''"),
+    ({}, {"my cost": None}, "reward model 'my cost'"),
+])
+def test_names_that_would_not_read_back_are_refused(tmp_path, labels, rewards, bad):
+    m = random_mdp(3, seed=2)
+    lab = {k: np.isin(np.arange(3), v) for k, v in labels.items()}
+    rew = {k: np.ones(m.n_choices) for k in rewards}
+    m = FiniteMDP(m.transitions, m.row_groups, lab, rew)
+    with pytest.raises(DRNError, match=f"m.drn: cannot write the {bad}"):
+        write_drn(m, tmp_path / "m.drn")
+    assert not list(tmp_path.iterdir())
+
+
+def test_write_refuses_a_directory_or_missing_parent(tmp_path):
+    m = random_mdp(3, seed=3)
+    (tmp_path / "d").mkdir()
+    with pytest.raises(DRNError, match=r"d: is a directory"):
+        write_drn(m, tmp_path / "d")
+    with pytest.raises(DRNError, match=r"x\.drn: the directory '.*nodir' does not exist"):
+        write_drn(m, tmp_path / "nodir" / "x.drn")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["d"]    # no stray temp file
+
+
+def test_write_is_atomic_with_a_unique_temp_and_open_mode(tmp_path, monkeypatch):
+    import os
+
+    m = random_mdp(4, aps=("a",), seed=4)
+    (tmp_path / "m.drn.tmp").write_text("someone else's")      # the old fixed temp name
+    seen = []
+    real = os.replace
+    monkeypatch.setattr(os, "replace", lambda a, b: (seen.append(a), real(a, b)))
+    write_drn(m, tmp_path / "m.drn")
+    assert seen[0] != str(tmp_path / "m.drn.tmp") and not os.path.exists(seen[0])
+    assert (tmp_path / "m.drn.tmp").read_text() == "someone else's"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "m.drn").stat().st_mode & 0o777 == 0o666 & ~umask
+    same(m, read_drn(tmp_path / "m.drn"))

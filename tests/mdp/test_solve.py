@@ -147,3 +147,10 @@ def test_evaluate_policy_matches_storm_on_the_induced_chain():
     res = evaluate_policy(mdp, policy, reward="r", gamma=0.9)
     np.testing.assert_allclose(res.values, storm, rtol=1e-9)
     assert res.error_bound < 1e-9
+
+
+@pytest.mark.parametrize("tol", [0.0, -1.0, float("nan"), float("inf")])
+def test_tol_must_be_finite_and_positive(tol):
+    # NaN used to pass the old ``tol <= 0`` check and run value iteration to max_iter.
+    with pytest.raises(ModelError, match="tol must be a finite positive number"):
+        solve_discounted(random_mdp(3, choices=2, seed=0), "r", 0.9, tol=tol)

@@ -123,3 +123,60 @@ def test_batch_seeds_on_the_command_line():
     bad = build_parser().parse_args(["reproduce", "--batch-seeds", "example1=two"])
     with pytest.raises(ConfigError, match="--batch-seeds 'example1=two'"):
         plan_from_args(bad)
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"seed0": -1}, r"--seed0 must lie in \[0, 2\*\*63 - seeds\], got -1"),
+    ({"seed0": 2 ** 63 - 2, "seeds": 3}, r"--seed0 must lie in .*, got 9223372036854775806"),
+    ({"horizon": -5}, r"--horizon must be ≥ 2, got -5"),
+    ({"horizon": 0}, r"--horizon must be ≥ 2, got 0"),      # 0 is not "the config's"
+    ({"horizon": 1}, r"--horizon must be ≥ 2, got 1"),
+    ({"batch_seeds": 0}, r"^--batch-seeds: must be an integer ≥ 1, got 0$"),
+])
+def test_plan_rejects_bad_values_before_any_job(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        Plan(**changes)
+    with pytest.raises(ConfigError, match=message):
+        quick_plan(**changes)
+
+
+def test_default_horizon_is_the_configs_and_an_explicit_one_is_kept():
+    def horizons(plan):
+        return {j.params["horizon"] for j in build_jobs(plan) if j.kind == "evaluate"}
+
+    assert horizons(Plan(configs=("example1",), seeds=1)) == {600}
+    assert horizons(Plan(configs=("example1",), seeds=1, horizon=2)) == {2}
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--jobs", "0"], "--jobs must be ≥ 1, got 0"),
+    (["--jobs", "-2"], "--jobs must be ≥ 1, got -2"),
+    (["--seed0", "-1"], "--seed0 must lie in"),
+    (["--horizon", "0"], "--horizon must be ≥ 2, got 0"),
+    (["--horizon", "-5"], "--horizon must be ≥ 2, got -5"),
+])
+def test_reproduce_cli_rejects_bad_numbers_up_front(tmp_path, capsys, argv, message):
+    from ltlcert.cli import main
+
+    assert main(["reproduce", "--configs", "example1", "--work", str(tmp_path / "w"),
+                 "--dry-run", *argv]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("flag", ["--out", "--work"])
+def test_reproduce_refuses_a_file_as_output_directory(tmp_path, capsys, flag):
+    from ltlcert.cli import main
+
+    f = tmp_path / "file"
+    f.write_text("")
+    other = "--work" if flag == "--out" else "--out"
+    # A tiny budget, so that a regression fails fast instead of training for hours.
+    tiny = ["--quick", "--configs", "example1", "--steps", "20", "--n-eval", "1",
+            "--n-large", "1", "--horizon", "2", "--grid", "2x2x2", "--jobs", "1",
+            "--no-audit", "--no-crossval", "--set", "hidden=[4]", "--set", "learning_starts=5"]
+    for dry in ([], ["--dry-run"]):
+        assert main(["reproduce", *tiny, flag, str(f), other, str(tmp_path / "d"), *dry]) == 2
+        err = capsys.readouterr().err
+        assert f"{flag} {f}: {f} is a file, not a directory" in err
+    assert f.read_text() == "" and not (tmp_path / "d" / "jobs").exists()

@@ -1,6 +1,11 @@
 """``ltlcert reproduce --quick`` end to end on a tiny budget, through the CLI."""
 
 import json
+import os
+import stat
+from pathlib import Path
+
+from matplotlib.figure import Figure
 
 from ltlcert.cli import main
 
@@ -10,10 +15,27 @@ ARGS = ["reproduce", "--quick", "--configs", "example2", "--steps", "250", "--n-
         "--no-audit", "--no-crossval"]
 
 
-def test_quick_run_end_to_end(tmp_path, capsys):
+def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
     out, work = tmp_path / "out", tmp_path / "work"
-    assert main(ARGS + ["--out", str(out), "--work", str(work)]) == 0
+    saved, real_savefig = [], Figure.savefig
+
+    def spy(self, fname, *a, **kw):   # every PNG goes through a temporary file (atomic)
+        saved.append(Path(fname).name)
+        return real_savefig(self, fname, *a, **kw)
+
+    monkeypatch.setattr(Figure, "savefig", spy)
+    umask = os.umask(0o022)
+    try:
+        assert main(ARGS + ["--out", str(out), "--work", str(work)]) == 0
+    finally:
+        os.umask(umask)
     text = capsys.readouterr().out
+    assert len(saved) == 3 and all(n.startswith(".") and ".tmp" in n for n in saved)
+    assert not list(out.glob(".*"))
+    for p in [*out.iterdir(), *(work / "jobs").rglob("*.json")]:
+        assert stat.S_IMODE(p.stat().st_mode) == 0o644, p      # not mkstemp's 0600
+    assert (f"wrote into {out}: summary.json, tables.md, run.json, figure1_trajectories.png, "
+            f"figure2_reward_curves.png, figure3_success.png") in text
     assert text.count("QUICK RUN — reduced budget, not the paper's numbers") == 2
     assert "example2        uniform" in text and "0 failed" in text
     s = json.loads((out / "summary.json").read_text())
@@ -29,12 +51,15 @@ def test_quick_run_end_to_end(tmp_path, capsys):
             for p in (work / "runs").iterdir()}
     assert runs["fixed"]["episode_steps"] == 600 and runs["uniform"]["episode_steps"] == 200
 
-    # --report-only with more seeds: runs nothing, reports the one finished seed.
+    # --report-only with more seeds: runs nothing, reports the one finished seed; with
+    # --no-figures it claims no figure.
     rep_out = tmp_path / "rep"
-    assert main(ARGS + ["--seeds", "2", "--report-only", "--out", str(rep_out),
-                        "--work", str(work)]) == 0
+    assert main(ARGS + ["--seeds", "2", "--report-only", "--no-figures", "--out",
+                        str(rep_out), "--work", str(work)]) == 0
     text = capsys.readouterr().out
     assert "0 ran" in text and "not finished, left out of the tables" in text
+    assert f"wrote into {rep_out}: summary.json, tables.md, run.json (work dir" in text
+    assert not list(rep_out.glob("*.png"))
     r = json.loads((rep_out / "summary.json").read_text())["example2"]["fixed"]
     assert r["seeds"] == 1 and r["success_mean"] == e["success_mean"]
     assert r["label"].startswith("QUICK RUN")

@@ -204,3 +204,19 @@ def test_state_dict_round_trip_and_old_four_flat_format():
         DDPG(OD, AD, cfg, n_members=1).load_state_dict(a.state_dict())
     with pytest.raises(ConfigError, match="missing actor_opt"):
         c.load_state_dict({"actors": 0, "critics": 0})
+
+
+@pytest.mark.parametrize("key", ["critic_weight_decay", "ou_theta", "gamma",
+                                 "epsilon_explore"])
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), float("-inf")])
+def test_config_rejects_non_finite_floats(key, value):
+    # nan passes `nan < 0`-style range checks; inf passes the one-sided ones.
+    with pytest.raises(ConfigError, match=rf"ddpg\.{key} must"):
+        DDPGConfig.from_dict({key: value})
+
+
+def test_config_caps_hidden_widths():
+    assert DDPGConfig(hidden=(65536,)).hidden == (65536,)
+    with pytest.raises(ConfigError,
+                       match=r"ddpg\.hidden must be .* \[1, 65536\], got \[100000000\]"):
+        DDPGConfig.from_dict({"hidden": [100000000]})

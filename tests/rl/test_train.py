@@ -1,6 +1,9 @@
 """Training loop: determinism, bitwise resume after an interruption, bad input."""
 
 import json
+import os
+import shutil
+import stat
 
 import numpy as np
 import pytest
@@ -9,6 +12,7 @@ import torch
 from ltlcert.config import config_from_dict
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl import train as train_mod
+from ltlcert.outputs import atomic_write_text
 from ltlcert.rl.train import load_agent, train
 
 SMALL = {"hidden": [16, 16], "learning_starts": 50, "batch_size": 16, "buffer_size": 150,
@@ -167,3 +171,98 @@ def test_ctrl_c_stops_between_steps_and_resumes_exactly(tmp_path):
     resumed = train(cfg, "uniform", 160, 0, tmp_path / "cut")
     assert torch.equal(_params(full.agent), _params(resumed.agent))
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_no_resume_removes_the_old_checkpoint_before_rewriting_config(tmp_path):
+    run = tmp_path / "r"
+    train(_cfg(), "uniform", 120, 0, run)                  # checkpoint at 100 and 120
+
+    def crash(t):
+        if t == 10:                                        # before the new run's first save
+            raise RuntimeError("simulated kill")
+
+    with pytest.raises(RuntimeError, match="simulated kill"):
+        train(_cfg(gamma=0.9), "uniform", 120, 0, run, resume=False, callback=crash)
+    assert json.loads((run / "config.json").read_text())["ddpg"]["gamma"] == 0.9
+    assert not (run / "checkpoint.pt").exists() and not (run / "curves.csv").exists()
+    # A plain run now starts over under the new config instead of resuming the old weights.
+    again = train(_cfg(gamma=0.9), "uniform", 60, 0, run)
+    fresh = train(_cfg(gamma=0.9), "uniform", 60, 0, tmp_path / "fresh")
+    assert again.steps == 60 and torch.equal(_params(again.agent), _params(fresh.agent))
+
+
+@pytest.mark.parametrize("seed, n_seeds", [(-1, 1), (10 ** 23, 1), (2 ** 63 - 1, 2)])
+def test_seeds_out_of_range_fail_before_training(tmp_path, seed, n_seeds):
+    with pytest.raises(ConfigError,
+                       match=rf"seed must lie in \[0, 2\*\*63 - seeds\], got {seed}"):
+        train(_cfg(), "fixed", 10, seed, tmp_path / "x", n_seeds=n_seeds)
+    assert not (tmp_path / "x").exists()
+
+
+def test_run_directory_that_is_a_file_is_refused(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("")
+    for out in (f, f / "sub"):
+        with pytest.raises(ConfigError, match=rf"run directory {out}: {f} is a file"):
+            train(_cfg(), "fixed", 10, 0, out)
+
+
+def test_written_files_get_the_umask_mode_not_mkstemps_0600(tmp_path):
+    old = os.umask(0o022)
+    try:
+        train(_cfg(), "fixed", 60, 0, tmp_path / "r")
+        atomic_write_text(tmp_path / "t.txt", "x")
+    finally:
+        os.umask(old)
+    for p in [tmp_path / "t.txt", *(tmp_path / "r").iterdir()]:
+        assert stat.S_IMODE(p.stat().st_mode) == 0o644, p
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    run = tmp_path_factory.mktemp("trained") / "run"
+    train(_cfg(), "fixed", 60, 0, run)
+    return run
+
+
+def _broken_run(tmp_path, trained, fix):
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    fix(run)
+    return run
+
+
+def _replace_with_dir(p):
+    p.unlink()
+    p.mkdir()
+
+
+def _meta_without(key):
+    def fix(run):
+        meta = json.loads((run / "config.json").read_text())
+        del meta[key]
+        (run / "config.json").write_text(json.dumps(meta))
+    return fix
+
+
+@pytest.mark.parametrize("fix, message", [
+    (lambda r: (r / "checkpoint.pt").write_bytes(b"garbage\x00" * 10),
+     r"checkpoint\.pt: not a readable checkpoint"),
+    (lambda r: _replace_with_dir(r / "checkpoint.pt"), r"checkpoint\.pt: not a readable"),
+    (lambda r: (r / "config.json").write_text("[1, 2]"),
+     r"config\.json: expected a JSON object"),
+    (lambda r: (r / "config.json").write_text("{"), r"not a training run directory"),
+    (lambda r: _replace_with_dir(r / "config.json"), r"not a training run directory"),
+    (_meta_without("n_seeds"), r"config\.json: missing key\(s\) n_seeds"),
+    (_meta_without("ddpg"), r"config\.json: missing key\(s\) ddpg"),
+    (lambda r: (r / "config.json").write_text(json.dumps(
+        {**json.loads((r / "config.json").read_text()), "ddpg": {"hidden": [8]}})),
+     r"checkpoint\.pt does not fit its config\.json"),
+    (lambda r: torch.save({"agent": {}}, r / "checkpoint.pt"),
+     r"checkpoint\.pt does not fit its config\.json \(KeyError"),
+])
+def test_load_agent_names_a_broken_run_directory(tmp_path, trained, fix, message):
+    run = _broken_run(tmp_path, trained, fix)
+    with pytest.raises(ConfigError, match=message) as e:
+        load_agent(run)
+    assert str(run) in str(e.value) and "\n" not in str(e.value)

@@ -1,0 +1,64 @@
+"""ltlcert.outputs: atomic writes, file modes, output directories, provenance."""
+
+import os
+import stat
+import sys
+
+import pytest
+
+from ltlcert.errors import ConfigError
+from ltlcert.outputs import (atomic_file, atomic_write_json, atomic_write_text, output_dir,
+                             run_metadata)
+
+
+def test_atomic_file_replaces_on_success_and_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "fig.png"
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_file(target) as tmp:
+            assert tmp.parent == tmp_path and tmp.suffix == ".png"   # savefig reads it
+            tmp.write_text("half")
+            raise RuntimeError("killed mid-write")
+    assert target.read_text() == "old" and sorted(tmp_path.iterdir()) == [target]
+    with atomic_file(target) as tmp:
+        tmp.write_text("new")
+    assert target.read_text() == "new" and sorted(tmp_path.iterdir()) == [target]
+
+
+def test_written_files_have_the_mode_open_would_give(tmp_path):
+    old = os.umask(0o027)
+    try:
+        atomic_write_text(tmp_path / "a.txt", "x")
+        atomic_write_json(tmp_path / "b.json", {"k": [1, 2]}, indent=1)
+    finally:
+        os.umask(old)
+    for name in ("a.txt", "b.json"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o640
+    assert (tmp_path / "b.json").read_text() == '{\n "k": [\n  1,\n  2\n ]\n}\n'
+
+
+def test_output_dir_names_the_file_in_the_way(tmp_path):
+    (tmp_path / "f").write_text("")
+    assert output_dir(tmp_path / "new/deep", "--out").is_dir()
+    with pytest.raises(ConfigError, match=r"--out .*/f/sub: .*/f is a file, not a directory"):
+        output_dir(tmp_path / "f/sub", "--out")
+    assert not output_dir(tmp_path / "later", "--work", create=False).exists()
+
+
+def test_run_metadata_without_importing_torch():
+    meta = run_metadata()
+    assert set(meta) == {"versions", "git_commit", "git_dirty", "platform"}
+    assert {"python", "ltlcert", "numpy", "torch"} <= set(meta["versions"])
+    assert meta["git_dirty"] in (True, False, None)
+    if meta["git_commit"] is not None:
+        assert len(meta["git_commit"]) == 40 and isinstance(meta["git_dirty"], bool)
+
+
+def test_importing_outputs_loads_neither_torch_nor_matplotlib():
+    import subprocess
+
+    code = ("import sys, ltlcert.outputs as o; o.run_metadata(); "
+            "print('torch' in sys.modules, 'matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.split() == ["False", "False"]
