@@ -39,6 +39,11 @@ class LTLSyntaxError(LtlcertError, ValueError):
         shown = text.replace("\n", " ").replace("\t", " ")
         super().__init__(f"{message} at position {position}\n  {shown}\n  {' ' * position}^")
 
+    def __reduce__(self):
+        # Rebuilt from its fields, not from the formatted message: an error raised in a
+        # worker process of ``ltlcert reproduce`` must reach the parent intact.
+        return type(self), (self.reason, self.text, self.position)
+
 
 class _LineError(LtlcertError, ValueError):
     """An error in a line-oriented file: names the file (if known) and the 1-based line."""
@@ -53,6 +58,9 @@ class _LineError(LtlcertError, ValueError):
         if line is not None:
             where += f", line {line}"
         super().__init__(f"{where}: {message}")
+
+    def __reduce__(self):
+        return type(self), (self.reason, self.line, self.source)
 
 
 class HOAError(_LineError):
