@@ -37,6 +37,7 @@ __all__ = ["ExperimentConfig", "TaskConfig", "WorkspaceConfig", "RewardConfig",
            "build_task"]
 
 _AP_NAME = re.compile(r"^[a-z_][A-Za-z0-9_]*$")
+_RUN_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")
 
 
 # -- value checkers ---------------------------------------------------------------------------
@@ -355,6 +356,9 @@ def config_from_dict(data: Mapping, source: str | None = None) -> ExperimentConf
     if not isinstance(ddpg, dict):
         raise ConfigError(f"'ddpg' must be a table, got {ddpg!r}")
     name = _str("name", data.get("name", Path(source).stem if source else "experiment"))
+    if not _RUN_NAME.match(name):      # it becomes part of the default run directory
+        raise ConfigError(f"name {name!r}: use letters, digits, '_', '-' and '.' only, not "
+                          f"starting with '.' (it names the run directories)")
     cfg = ExperimentConfig(name=name, ddpg=copy.deepcopy(dict(ddpg)),
                            description=_str("description", data.get("description", "")),
                            **parts)
@@ -363,10 +367,20 @@ def config_from_dict(data: Mapping, source: str | None = None) -> ExperimentConf
 
 
 def _check_regions(cfg: ExperimentConfig) -> None:
-    """The formula may only name regions of the workspace (fails before any training)."""
+    """The formula may only name regions of the workspace, every region must meet the
+    workspace, and the evaluation's start points must lie in it (fails before training)."""
     from ltlcert.envs.task import check_formula_regions
     from ltlcert.envs.workspace import Workspace
 
+    x0, x1, y0, y1 = cfg.workspace.bounds
+    for name, (a0, a1, b0, b1) in cfg.workspace.regions:
+        if a0 > x1 or a1 < x0 or b0 > y1 or b1 < y0:
+            raise ConfigError(f"workspace.regions.{name}: the box lies outside the workspace "
+                              f"bounds {list(cfg.workspace.bounds)}: the car can never reach it")
+    for i, (x, y, _) in enumerate(cfg.evaluation.starts):
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            raise ConfigError(f"evaluation.starts[{i}]: ({x}, {y}) lies outside the workspace "
+                              f"bounds {list(cfg.workspace.bounds)}")
     ws = Workspace(cfg.workspace.bounds, dict(cfg.workspace.regions))
     check_formula_regions(cfg.task.formula, ws)
 

@@ -95,6 +95,12 @@ def test_round_trip_with_ddpg_table(tmp_path):
     ("task.formula", "F(a &", r"task\.formula does not parse"),
     ("task.formula", 3, r"task\.formula must be a string"),
     ("ddpg", 3, r"'ddpg' must be a table"),
+    ("name", "../../tmp/x", r"name '\.\./\.\./tmp/x': use letters, digits"),
+    ("name", ".hidden", r"name '\.hidden': use letters"),
+    ("workspace.regions", {"a": [6, 7, 0, 1], "b": [2, 3.5, 2, 3.5]},
+     r"workspace\.regions\.a: the box lies outside the workspace bounds"),
+    ("evaluation.starts", [[0, 0, 0], [9, 0, 0]],
+     r"evaluation\.starts\[1\]: \(9\.0, 0\.0\) lies outside the workspace"),
 ])
 def test_bad_values_name_the_key(path, value, message):
     d = base()
