@@ -4,13 +4,17 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.ltlcert-installed
 PIP := $(PY) -m pip install --disable-pip-version-check -q
+# Where torch comes from: empty = pip's configured index (on the project's machines it
+# serves the CPU wheel); elsewhere `make test TORCH_INDEX=https://download.pytorch.org/whl/cpu`,
+# since plain PyPI's Linux wheel of torch is the CUDA build.
+TORCH_INDEX ?=
 
 .PHONY: test demo bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	# The CPU wheel of torch first: a bare `torch` requirement would pull a CUDA build.
-	$(PIP) torch==2.13.0
+	# torch first, pinned: a bare `torch` requirement would pull a multi-GB CUDA build.
+	$(PIP) torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(PIP) -e '.[test]'
 	touch $(STAMP)
 

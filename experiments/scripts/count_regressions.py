@@ -60,7 +60,7 @@ def main(argv=None) -> int:
     if args.out:
         from pathlib import Path
 
-        from ltlcert.rl.train import atomic_write_text
+        from ltlcert.outputs import atomic_write_text
 
         atomic_write_text(Path(args.out), text + "\n")
     print(text)

@@ -23,7 +23,7 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
     rm = run_metadata()
     steps = plan.steps or 1_000_000
     return {"command": command or " ".join(["ltlcert"] + sys.argv[1:]),
-            "git_commit": rm["git_commit"], "quick": plan.quick,
+            "git_commit": rm["git_commit"], "git_dirty": rm["git_dirty"], "quick": plan.quick,
             "label": run_label(plan.quick, steps, plan.seeds, len(plan.configs)),
             "versions": {**rm["versions"], "scipy": scipy.__version__},
             "platform": rm["platform"],
