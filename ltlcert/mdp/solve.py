@@ -243,13 +243,24 @@ def solve_discounted(mdp: FiniteMDP, reward: str | np.ndarray, gamma: float, *,
     return SolveResult(v, policy, bound, iters, method, time.perf_counter() - start)
 
 
+#: Value iteration gives up on ``tol`` after this many sweeps without a smaller half-width.
+STALL_SWEEPS = 1000
+
+
 def _value_iteration(mdp, b, gamma, tol, max_iter):
     t, g = mdp.transitions, mdp.row_groups
     x = np.zeros(mdp.n_states)
+    best, since = np.inf, 0
     for k in range(1, max_iter + 1):
         v, _ = bellman(t, b, g, x, gamma)
-        if _macqueen(v, x, gamma)[1] <= tol:
+        half = _macqueen(v, x, gamma)[1]
+        if half <= tol:
             return x, k          # _certify recomputes B(x) and this bound
+        best, since = (half, 0) if half < best else (best, since + 1)
+        if since >= STALL_SWEEPS and half <= 1e3 * _rounding_allowance(t, b, x, v, gamma, 0.0):
+            # A tol below the rounding floor: the half-width only jitters from here on, so
+            # stop; error_bound then reports what was reached (> tol), as it says.
+            return x, k
         x = v
     raise ModelError(f"value iteration did not reach tol={tol} within {max_iter} iterations")
 

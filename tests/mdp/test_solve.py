@@ -154,3 +154,14 @@ def test_tol_must_be_finite_and_positive(tol):
     # NaN used to pass the old ``tol <= 0`` check and run value iteration to max_iter.
     with pytest.raises(ModelError, match="tol must be a finite positive number"):
         solve_discounted(random_mdp(3, choices=2, seed=0), "r", 0.9, tol=tol)
+
+
+def test_vi_stops_at_the_rounding_floor_instead_of_sweeping_forever():
+    # tol far below what float arithmetic can certify at γ = 0.99999: value iteration used to
+    # run all max_iter sweeps and fail; it now stops once the half-width only jitters, and
+    # error_bound says honestly what was reached.
+    mdp = random_mdp(200, choices=(1, 3), successors=3, seed=1)
+    res = solve_discounted(mdp, "r", 0.99999, method="vi", tol=1e-12, max_iter=200_000)
+    assert res.iterations < 5_000 and res.error_bound > 1e-12
+    exact = solve_discounted(mdp, "r", 0.99999, method="pi")
+    assert np.abs(res.values - exact.values).max() <= res.error_bound + exact.error_bound
