@@ -90,7 +90,10 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     from ltlcert.rl.evaluate import evaluate
     from ltlcert.rl.train import load_agent
 
+    from ltlcert.outputs import output_dir
+
     run_dir = Path(run_dir)
+    dest = output_dir(out_dir if out_dir is not None else run_dir, "--out-dir")  # before work
     agent, meta = load_agent(run_dir)
     cfg = config_from_dict(meta["experiment"])
     task = build_task(cfg)
@@ -138,7 +141,6 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
              "critic_vs_exact_spearman": _spearman(q, exact)}
             for seed, ok, q in zip(seeds, success, critic)]}
         maps[name] = (success[0], pmax[x0], p_star[x0], ctrl, critic[0], exact)
-    dest = Path(out_dir) if out_dir is not None else run_dir
     out["figure"] = str(_figure(maps["map"], map_size, task, dest / "crossval.png", out))
     write_json(out, dest / "crossval.json", meta["experiment"])   # standalone: full config
     return out

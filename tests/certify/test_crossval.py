@@ -83,3 +83,11 @@ def test_standalone_crossval_json_records_metadata_and_config(batched_run, tmp_p
     assert "git_commit" in data and "platform" in data
     assert data["experiment"] == json.loads((batched_run / "config.json").read_text()
                                             )["experiment"]
+
+
+def test_out_dir_that_is_a_file_is_refused_before_any_work(batched_run, tmp_path, capsys):
+    (tmp_path / "f").write_text("")
+    assert main(["crossval", str(batched_run), "--grid", "4x4x2",
+                 "--out-dir", str(tmp_path / "f")]) == 2
+    err = capsys.readouterr().err
+    assert "--out-dir" in err and "is a file, not a directory" in err and "Traceback" not in err
