@@ -64,10 +64,13 @@ def abstraction_controller_rollout(inst, ab, policy, task, states, horizon):
 
 
 def _spearman(a: np.ndarray, b: np.ndarray) -> float | None:
+    """Spearman's ρ with average ranks for ties (exact values of an abstraction tie often:
+    ranking ties by position, as argsort does, invents an order). None when undefined."""
+    from scipy.stats import rankdata
+
     if len(a) < 3 or np.ptp(a) == 0 or np.ptp(b) == 0:
         return None
-    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
-    return float(np.corrcoef(ra, rb)[0, 1])
+    return float(np.corrcoef(rankdata(a), rankdata(b))[0, 1])
 
 
 def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,

@@ -234,9 +234,10 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
             "run": tp["run"], "steps": steps, "grid": list(plan.grid),
             "bounds": data["workspace"]["bounds"], "horizon": horizon,
             "map_size": plan.crossval_map,
-            # Bumped when the result's shape changes (2: a row per seed of a batched run),
-            # so that finished jobs of the old shape are redone rather than misread.
-            "result_version": 2}, (tid,)))
+            # Bumped when the result's shape or meaning changes (2: a row per seed of a
+            # batched run; 3: Spearman with average ranks for ties), so that finished jobs
+            # of the old kind are redone rather than misread.
+            "result_version": 3}, (tid,)))
     return jobs
 
 

@@ -44,6 +44,22 @@ def test_crossval_rows_per_seed_of_a_batched_run(batched_run, capsys):
         assert row["ddpg_success"] == float(alone.mean())
         for key in ("agreement_ddpg_vs_controller", "agreement_ddpg_vs_pstar"):
             assert 0.0 <= row[key] <= 1.0 and np.isclose(row[key] * 6, round(row[key] * 6))
+        ctrl_ok = rows["abstraction_controller_success"] * 6
+        # Agreement with an all-or-nothing controller is the DDPG rate or its complement.
+        if ctrl_ok in (0, 6):
+            want = alone.mean() if ctrl_ok == 6 else 1 - alone.mean()
+            assert row["agreement_ddpg_vs_controller"] == pytest.approx(want)
+
+
+@pytest.mark.parametrize("a, b", [([1, 1, 1, 2], [4, 3, 2, 1]), ([0, 0, 1, 1, 2], [5, 1, 1, 0, 3]),
+                                  ([3.0, 1.0, 2.0, 5.0], [1.0, 2.0, 3.0, 4.0])])
+def test_spearman_matches_scipy_with_ties(a, b):
+    from scipy.stats import spearmanr
+
+    from ltlcert.certify.crossval import _spearman
+
+    assert _spearman(np.array(a), np.array(b)) == pytest.approx(spearmanr(a, b).statistic)
+    assert _spearman(np.array([1, 1, 1]), np.array([1, 2, 3])) is None
 
 
 class _Stop(Exception):
