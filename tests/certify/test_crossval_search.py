@@ -45,14 +45,32 @@ def test_fails_always_on_the_lure_and_not_without_it():
     assert _drop_state(LURE_CASE, 1) is None     # t0 is needed by the lure choice
 
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
+def test_random_cases_never_contradict_theorem_a():
+    """Wherever (★) of Theorem A holds (bound.gamma < γ) at a satisfiable state, π* satisfies
+    φ with positive probability there — checked directly on a fixed set of random cases, and
+    on enough of them that the check is not vacuous (most random cases have no covered state)."""
+    from ltlcert.certify.bounds import theorem_bound
+    from ltlcert.certify.exact import positive_pmax
+    from ltlcert.certify.search import _instance, random_case
 
-
-@settings(max_examples=25)
-@given(seed=st.integers(0, 2**32 - 1))
-def test_random_cases_never_contradict_theorem_a(seed):
-    """fails_always raises ModelError if π* fails where (★) of Theorem A holds."""
-    from ltlcert.certify.search import random_case
-
-    fails_always(random_case(np.random.default_rng(seed)), gammas=(0.9, 0.999),
-                 r_gs=(1.0, 100.0))
+    covered = 0
+    for seed in range(40):
+        case = random_case(np.random.default_rng(seed))
+        inst = _instance(case)
+        prod = inst.prod
+        rew = lambda r_g: shaped_reward(prod, inst.marks, inst.distance, r_g=r_g,  # noqa: E731
+                                        r_n=inst.r_n, r_d=inst.r_d)
+        sat = positive_pmax(prod, rew(1.0).progress)
+        for r_g in (1.0, 100.0):
+            sr = rew(r_g)
+            bound = theorem_bound(prod, sr.is_rg, sr.progress, sr.M, r_g, k_max=50)
+            for g in (0.9, 0.999):
+                where = sat & (bound.gamma < g)
+                if where.any():
+                    covered += 1
+                    ok = positive_satisfaction(prod, optimal_policy(prod, sr.reward, g).policy,
+                                               sr.progress)
+                    assert ok[where].all(), (seed, r_g, g)
+        if seed < 5:
+            fails_always(case, gammas=(0.9, 0.999), r_gs=(1.0, 100.0))   # raises if contradicted
+    assert covered >= 10

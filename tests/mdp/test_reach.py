@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
 from ltlcert.mdp import FiniteMDP, random_mdp
 from ltlcert.mdp import reach
@@ -89,8 +89,7 @@ def test_bound_covers_storms_values(n, seed, eps):
 def test_perturbed_values_are_never_under_certified(n, seed, eps, log_size, noise_seed):
     mdp = labelled(n, seed, eps)
     qt, x = quotient(mdp, mdp.labels["a"])
-    if qt.n == 0:
-        return
+    assume(qt.n > 0)             # counted by hypothesis, unlike a silent return
     exact_bound = reach._certify_bound(qt, x)
     noise = np.random.default_rng(noise_seed).uniform(-1, 1, qt.n) * 10.0 ** log_size
     wrong = np.clip(x + noise, 0.0, 1.0)

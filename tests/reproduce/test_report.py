@@ -115,8 +115,7 @@ def test_markdown_tables_of_a_summary(tmp_path):
 
 def test_crossval_rows(tmp_path):
     jobs = _fake(tmp_path, crossval=True)
-    if not any(j.kind == "crossval" for j in jobs):
-        return   # no ltlcert.certify.crossval in this tree: nothing to report
+    assert any(j.kind == "crossval" for j in jobs)    # ltlcert.certify.crossval is present
     s = summarize(jobs, tmp_path, {})
     rows = s["example1"]["uniform"]["crossval"]
     # two runs (seeds 0 and 1, unbatched) × two members in each fake result: a row per member
