@@ -12,23 +12,23 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Container, Mapping, Sequence
 
 import numpy as np
 
 from ltlcert.reproduce.jobs import METHODS, Job
+from ltlcert.reproduce.report import finished_evaluations
+from ltlcert.reproduce.runner import load_result
 from ltlcert.rl.plot import binned_curve, save_png
-from ltlcert.reproduce.runner import is_done, load_result
 
 __all__ = ["write_figures"]
 
 COLOURS = {"fixed": "tab:orange", "uniform": "tab:blue"}
 
 
-def _evals(jobs: Sequence[Job], work: Path, stem: str, method: str) -> list[dict[str, Any]]:
-    return [load_result(work, j.id) for j in jobs
-            if j.kind == "evaluate" and j.id.startswith(f"evaluate/{stem}/{method}/")
-            and is_done(work, j)]
+def _evals(finished: Mapping[tuple[str, str], list[Job]], work: Path, stem: str,
+           method: str) -> list[dict[str, Any]]:
+    return [load_result(work, j.id) for j in finished.get((stem, method), [])]
 
 
 def _draw_regions(ax, cfg_data: Mapping[str, Any]) -> None:
@@ -48,14 +48,16 @@ def _stem_config(jobs: Sequence[Job], stem: str) -> Mapping[str, Any]:
 
 
 def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[str, Any],
-                  label: str | None = None) -> list[Path]:
-    """Write the three PNGs into ``out``; returns their paths."""
+                  done: Container[str], label: str | None = None) -> list[Path]:
+    """Write the three PNGs into ``out`` from the finished jobs (ids in ``done``); returns
+    their paths."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     stems = list(summary)
+    finished = finished_evaluations(jobs, done)
     paths = []
     suffix = "\n" + "\n".join(textwrap.wrap(label, 70)) if label else ""
 
@@ -65,7 +67,7 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
         for c, method in enumerate(METHODS):
             ax = axes[r, c]
             _draw_regions(ax, cfg)
-            for res in _evals(jobs, work, stem, method):
+            for res in _evals(finished, work, stem, method):
                 for tr in res.get("trajectories", []):
                     xy = np.asarray(tr["xy"])
                     ax.plot(xy[:, 0], xy[:, 1], color=COLOURS[method], alpha=0.8, lw=1,
@@ -84,7 +86,7 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
                              squeeze=False)
     for ax, stem in zip(axes[0], stems):
         for method in METHODS:
-            res = _evals(jobs, work, stem, method)
+            res = _evals(finished, work, stem, method)
             steps = summary[stem][method].get("steps", 0)
             if not res or steps <= 0:
                 continue

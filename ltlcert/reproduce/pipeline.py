@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ltlcert.reproduce.jobs import Plan, build_jobs
-from ltlcert.reproduce.report import finished_evaluations, run_label, write_report
-from ltlcert.reproduce.runner import RunReport, is_done, run_jobs
+from ltlcert.reproduce.report import (finished_evaluations, finished_ids, run_label,
+                                      write_report)
+from ltlcert.reproduce.runner import RunReport, run_jobs
 
 __all__ = ["reproduce", "run_meta"]
 
@@ -63,7 +64,7 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     if not report_only:
         rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
-    done = {j.id for j in jobs if is_done(Path(work), j)}
+    done = finished_ids(jobs, work)       # the markers are read once, here
     if report_only:
         rep = RunReport(skipped=[j.id for j in jobs if j.id in done],
                         blocked=[j.id for j in jobs if j.id not in done])
@@ -72,5 +73,5 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     meta["jobs"] = {"total": len(jobs), "ran": len(rep.ran), "skipped": len(rep.skipped),
                     "failed": rep.failed, "blocked": rep.blocked}
     summary = write_report(jobs, Path(work), Path(out), meta, figures=figures,
-                           written=rep.written)
+                           written=rep.written, done=done)
     return summary, rep

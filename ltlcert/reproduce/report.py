@@ -29,7 +29,7 @@ from ltlcert.reproduce.stats import (clopper_pearson, mean_std, newcombe_differe
                                      welch_difference)
 from ltlcert.outputs import atomic_write_text
 
-__all__ = ["summarize", "finished_evaluations", "markdown_tables", "write_report", "format_table",
+__all__ = ["summarize", "finished_ids", "finished_evaluations", "markdown_tables", "write_report", "format_table",
            "console_table", "run_label"]
 
 METHOD_NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
@@ -57,6 +57,11 @@ def run_label(quick: bool, steps: int, seeds: int, configs: int) -> str | None:
     return None
 
 
+def finished_ids(jobs: Sequence[Job], work: Path) -> set[str]:
+    """The ids of the jobs of the graph that finished with their current parameters."""
+    return {j.id for j in jobs if is_done(Path(work), j)}
+
+
 def finished_evaluations(jobs: Sequence[Job], done: Container[str]
                          ) -> dict[tuple[str, str], list[Job]]:
     """The finished ``evaluate`` jobs (ids in ``done``) of every (config stem, method) of the
@@ -71,10 +76,13 @@ def finished_evaluations(jobs: Sequence[Job], done: Container[str]
     return out
 
 
-def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any]) -> dict[str, Any]:
-    """``summary.json``: {config stem: {method: numbers}} (see the module docstring)."""
+def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any],
+              done: Container[str] | None = None) -> dict[str, Any]:
+    """``summary.json``: {config stem: {method: numbers}} (see the module docstring);
+    ``done``: the finished job ids, if the caller has read the markers already."""
     work = Path(work)
-    done = {j.id: j for j in jobs if is_done(work, j)}
+    ids = finished_ids(jobs, work) if done is None else done
+    done = {j.id: j for j in jobs if j.id in ids}
     evaluations = finished_evaluations(jobs, done)
     stems = list(dict.fromkeys(j.id.split("/")[1] for j in jobs))
     out: dict[str, Any] = {}
@@ -290,13 +298,16 @@ def console_table(summary: Mapping[str, Any], label: str | None = None) -> str:
 
 # -- files ------------------------------------------------------------------------------------
 def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, Any],
-                 figures: bool = True, written: list[Path] | None = None) -> dict[str, Any]:
+                 figures: bool = True, written: list[Path] | None = None,
+                 done: Container[str] | None = None) -> dict[str, Any]:
     """Write ``summary.json``, ``tables.md``, ``run.json`` and the figures into ``out``
     (unless no run has been evaluated yet and ``out`` already holds a report); the paths
-    written are appended to ``written``, so that the caller reports what it did."""
+    written are appended to ``written``, so that the caller reports what it did. ``done``:
+    the finished job ids (read from the markers once, here, if not given)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = summarize(jobs, work, meta)
+    done = finished_ids(jobs, work) if done is None else done
+    summary = summarize(jobs, work, meta, done)
     if (out / "summary.json").exists() and not any(
             e["seeds"] for by in summary.values() for e in by.values()):
         return summary   # nothing evaluated yet: keep the report that is there
@@ -310,7 +321,7 @@ def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, 
     if figures:
         from ltlcert.reproduce.figures import write_figures
 
-        paths += write_figures(jobs, work, out, summary, meta.get("label"))
+        paths += write_figures(jobs, work, out, summary, done, meta.get("label"))
     if written is not None:
         written += paths
     return summary
