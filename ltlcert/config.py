@@ -34,13 +34,25 @@ from ltlcert.outputs import atomic_write_text
 __all__ = ["ExperimentConfig", "TaskConfig", "WorkspaceConfig", "RewardConfig",
            "DynamicsConfig", "EpisodeConfig", "TrainingConfig", "EvaluationConfig",
            "load_config", "config_from_dict", "save_config", "dump_toml", "parse_override",
-           "build_task"]
+           "build_task", "check_seed_range", "SEED_LIMIT"]
 
 _AP_NAME = re.compile(r"^[a-z_][A-Za-z0-9_]*$")
 _RUN_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")
 
 
 # -- value checkers ---------------------------------------------------------------------------
+#: Seeds go to torch.manual_seed, which takes 64 bits; 2**63 also keeps seed + k a signed
+#: 64-bit value as written to results.
+SEED_LIMIT = 2 ** 63
+
+
+def check_seed_range(first: int, count: int, what: str) -> None:
+    """Seeds ``first`` … ``first + count − 1`` must lie in [0, 2**63)."""
+    if not 0 <= first <= SEED_LIMIT - count:
+        raise ConfigError(f"{what} must lie in [0, 2**63 - seeds], got {first} "
+                          f"(with {count} seed(s))")
+
+
 def _num(key: str, x: Any) -> float:
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
         raise ConfigError(f"{key} must be a finite number, got {x!r}")

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from ltlcert.config import check_seed_range
 from ltlcert.errors import ConfigError
 
 __all__ = ["Plan", "Job", "build_jobs", "PAPER_SUCCESS", "PAPER_CONFIGS", "METHODS",
@@ -45,9 +46,6 @@ PAPER_CONFIGS = tuple(PAPER_SUCCESS)
 QUICK_LABEL = "QUICK RUN — reduced budget, not the paper's numbers"
 #: DDPG overrides of a quick run: small networks so that it takes minutes on 2 cores.
 QUICK_DDPG = {"hidden": [64, 64], "learning_starts": 500}
-#: Seeds go to torch.manual_seed (64 bits); ltlcert.rl.train.SEED_LIMIT, repeated here so
-#: that planning does not import torch.
-SEED_LIMIT = 2 ** 63
 
 
 def _repo_root() -> Path:
@@ -95,8 +93,7 @@ class Plan:
         # Everything a job would trip over later is checked here, before any job runs.
         if self.seeds < 1:
             raise ConfigError(f"--seeds must be ≥ 1, got {self.seeds}")
-        if not 0 <= self.seed0 <= SEED_LIMIT - self.seeds:
-            raise ConfigError(f"--seed0 must lie in [0, 2**63 - seeds], got {self.seed0}")
+        check_seed_range(self.seed0, self.seeds, "--seed0")
         if self.steps is not None and self.steps < 1:
             raise ConfigError(f"--steps must be ≥ 1, got {self.steps}")
         if self.n_tight < 1 or (self.n_eval is not None and self.n_eval < 1):

@@ -44,6 +44,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from ltlcert.config import build_task, check_seed_range
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.outputs import atomic_file, atomic_write_text, output_dir, run_metadata
 from ltlcert.rl.buffer import ReplayBuffer
@@ -55,8 +56,6 @@ __all__ = ["train", "TrainResult", "load_agent", "CURVE_FIELDS"]
 CURVE_FIELDS = ("step", "member", "seed", "episode", "return", "length",
                 "normalized_reward", "success")
 METHODS = ("fixed", "uniform")
-#: Seeds go to torch.manual_seed, which takes at most 64 bits; 63 leaves room for seed + k.
-SEED_LIMIT = 2 ** 63
 
 
 @dataclass
@@ -130,16 +129,13 @@ class _Loop:
 
 
 def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
-    from ltlcert.config import build_task
     from ltlcert.envs.product_env import ProductEnv
 
     if method not in METHODS:
         raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
     if n_seeds < 1 or steps < 1:
         raise ConfigError(f"steps and seeds must be ≥ 1, got steps={steps}, seeds={n_seeds}")
-    if not 0 <= seed <= SEED_LIMIT - n_seeds:
-        raise ConfigError(f"seed must lie in [0, 2**63 - seeds], got {seed} "
-                          f"(with {n_seeds} seed(s))")
+    check_seed_range(seed, n_seeds, "seed")
     dcfg = DDPGConfig.from_dict(cfg.ddpg)
     task = build_task(cfg)
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
