@@ -1,24 +1,13 @@
 """experiments/scripts/crossval_table.py: the README's cross-validation table, seed 0 rows."""
 
-import importlib.util
 import json
-from pathlib import Path
-
-SCRIPT = Path(__file__).parents[2] / "experiments" / "scripts" / "crossval_table.py"
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("crossval_table", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _member(seed, success, rho):
     return {"seed": seed, "ddpg_success": success, "critic_vs_exact_spearman": rho}
 
 
-def test_seed_zero_rows_from_the_work_directory(tmp_path, capsys):
+def test_seed_zero_rows_from_the_work_directory(tmp_path, capsys, script):
     run = tmp_path / "work/crossval/example1-fixed-s0-x"
     run.mkdir(parents=True)
     run.joinpath("crossval.json").write_text(json.dumps({"sets": {
@@ -29,7 +18,7 @@ def test_seed_zero_rows_from_the_work_directory(tmp_path, capsys):
     summary = {"example1": {"fixed": {"crossval": [{"run": "example1-fixed-s0-x", "seed": 0}]},
                             "uniform": {"crossval": [{"run": "elsewhere", "seed": 1}]}}}
     (tmp_path / "summary.json").write_text(json.dumps(summary))
-    assert _load().main([str(tmp_path / "work"), str(tmp_path / "summary.json")]) == 0
+    assert script("crossval_table").main([str(tmp_path / "work"), str(tmp_path / "summary.json")]) == 0
     out = capsys.readouterr().out.splitlines()
     assert out[2] == "| example 1 standard | 76.7% / 59.0% | 100% / 50.0% | 0.96 / – |"
     assert len(out) == 3          # the uniform run has no seed-0 row: none invented

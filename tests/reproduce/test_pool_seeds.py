@@ -1,6 +1,5 @@
 """experiments/scripts/pool_seeds.py: pooling disjoint seeds of two reports of one config."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -8,16 +7,6 @@ import pytest
 
 from ltlcert.errors import ConfigError
 from ltlcert.reproduce.stats import clopper_pearson
-
-SCRIPT = Path(__file__).parents[2] / "experiments" / "scripts" / "pool_seeds.py"
-
-
-def _load():
-    spec = importlib.util.spec_from_file_location("pool_seeds", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
 
 def _entry(seeds, k30, k1000):
     return {"seed_ids": seeds, "steps": 1000, "episode_steps": 200, "horizon": 600,
@@ -34,8 +23,8 @@ def _write(path, seeds, fixed, uniform):
     return str(path)
 
 
-def test_pools_counts_and_per_seed_rates(tmp_path, capsys):
-    mod = _load()
+def test_pools_counts_and_per_seed_rates(tmp_path, capsys, script):
+    mod = script("pool_seeds")
     a = _write(tmp_path / "a.json", [0, 1], ([30, 0], [990, 3]), ([27, 24], [900, 850]))
     b = _write(tmp_path / "b.json", [2], ([15], [500]), ([30], [999]))
     res = mod.pooled("example1", [a, b])
@@ -49,8 +38,8 @@ def test_pools_counts_and_per_seed_rates(tmp_path, capsys):
     assert "gap ours − standard (success)" in capsys.readouterr().out
 
 
-def test_overlapping_seeds_and_other_budgets_are_refused(tmp_path):
-    mod = _load()
+def test_overlapping_seeds_and_other_budgets_are_refused(tmp_path, script):
+    mod = script("pool_seeds")
     a = _write(tmp_path / "a.json", [0, 1], ([30, 0], [990, 3]), ([27, 24], [900, 850]))
     with pytest.raises(ConfigError, match="overlap"):
         mod.pooled("example1", [a, a])
