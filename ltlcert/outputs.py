@@ -23,7 +23,7 @@ from typing import Any, Iterator
 from ltlcert.errors import ConfigError
 
 __all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "publish_mode",
-           "output_dir", "git_commit", "run_metadata"]
+           "output_dir", "git_commit", "run_metadata", "cpu_model"]
 
 
 @contextlib.contextmanager
@@ -112,4 +112,14 @@ def run_metadata() -> dict[str, Any]:
     status = _git("status", "--porcelain", "--untracked-files=no")
     return {"versions": versions, "git_commit": git_commit(),
             "git_dirty": None if status is None else bool(status.strip()),
-            "platform": platform.platform()}
+            "platform": platform.platform(), "cpu": cpu_model()}
+
+
+def cpu_model() -> str:
+    """The processor's model name (Linux: /proc/cpuinfo; elsewhere platform.processor()):
+    float results of torch can depend on the instruction set, so runs record it."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()

@@ -97,13 +97,17 @@ def _curve_rows(path: Path, member: int = 0) -> dict[str, list[float]]:
 
 # -- training ---------------------------------------------------------------------------------
 def _train(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
+    from ltlcert.outputs import run_metadata
     from ltlcert.rl.train import train
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = train(config_of(p["config"]), p["method"], int(p["steps"]), int(p["seed"]),
                 work / "runs" / p["run"], resume=True, n_seeds=int(p.get("n_seeds", 1)))
+    # Provenance of this job: a resumed run records the segment this process trained (the
+    # run's config.json keeps the commit it started at).
     return {"run": p["run"], "steps": int(res.steps), "episodes": len(res.curves),
-            "wall_s": round(time.perf_counter() - t0, 2)}
+            "wall_s": round(time.perf_counter() - t0, 2),
+            "cpu_s": round(time.process_time() - c0, 2), **run_metadata()}
 
 
 # -- abstraction ------------------------------------------------------------------------------

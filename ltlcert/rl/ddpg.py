@@ -189,6 +189,12 @@ class Batch(NamedTuple):
     obs_actions: torch.Tensor | None = None
 
 
+def _member_norm(views: tuple[list[torch.Tensor], list[torch.Tensor]]) -> torch.Tensor:
+    """(S,) Euclidean norm of each member's slice of a gradient given as ``net.views``."""
+    return torch.stack([(g * g).flatten(1).sum(1) for g in (*views[0], *views[1])]
+                       ).sum(0).sqrt()
+
+
 class FlatAdam:
     """Adam (Kingma & Ba 2015) on the flat parameters of a :class:`BatchedMLP`, in place.
 
@@ -338,8 +344,10 @@ class DDPG:
         Returns
         -------
         dict of (S,) tensors: ``critic_loss`` (mean squared TD error), ``actor_loss``
-        (−mean Q(s, π(s))), ``q`` (mean Q(s, a)). Not synchronised to Python floats, so
-        the caller decides when to pay for ``.item()``.
+        (−mean Q(s, π(s))), ``q`` (mean Q(s, a)), ``critic_grad_norm`` and
+        ``actor_grad_norm`` (Euclidean norm of each member's loss gradient, before Adam; the
+        critic's without the L2 term). Not synchronised to Python floats, so the caller
+        decides when to pay for ``.item()``.
         """
         S, n = self.n_members, batch.obs.shape[1]
         # One actor pass: online members on s (for the actor loss, before any update),
@@ -357,6 +365,7 @@ class DDPG:
         td = q - self._bootstrap(batch, c_out[S:])
         self.critic.backward([c[:S] for c in c_cache], (td * (2.0 / n)).unsqueeze(-1),
                              self._critic_grad_views)
+        critic_norm = _member_norm(self._critic_grad_views) if metrics else None
         self.critic_opt.step(self._critic_grad_views)
 
         # Actor: −(1/N) Σ Q^ω(s, π(s)) with the updated critic; ∂/∂a through the critic only.
@@ -372,7 +381,8 @@ class DDPG:
         if not metrics:
             return {}
         return {"critic_loss": (td * td).mean(dim=1), "actor_loss": -q_pi.mean(dim=(1, 2)),
-                "q": q.mean(dim=1)}
+                "q": q.mean(dim=1), "critic_grad_norm": critic_norm,
+                "actor_grad_norm": _member_norm(self._actor_grad_views)}
 
     def member(self, k: int) -> "DDPG":
         """Member ``k`` alone, as a one-member DDPG (a copy: networks, targets and Adam

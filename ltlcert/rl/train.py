@@ -27,7 +27,19 @@ The run directory holds
   the return of an episode divided by its length (the mean reward per step), which matches
   the range of its plots (−0.3 … 0.2 with r_g = 50, r_n = −0.1 and 200-step episodes).
   ``success`` is 1 when the episode took an accepting transition (co-safety progress; the
-  evaluation criterion of :mod:`ltlcert.rl.evaluate` is the one to report).
+  evaluation criterion of :mod:`ltlcert.rl.evaluate` is the one to report); ``q_init`` is the
+  automaton state the episode was started in (q_0 for every episode of ``fixed``), so that
+  the curves of both methods can be compared on the episodes that start in q_0;
+* ``diagnostics.csv``: every :data:`DIAGNOSTICS_EVERY` steps, per member, the statistics of
+  that step's update (critic loss, actor loss, mean Q, gradient norms) and the RMS of the
+  exploration noise added to the action — what a failed seed is diagnosed from;
+* ``progress.csv``: every ``progress_every`` steps (50,000 by default), per member, the success
+  of the current actor on the config's evaluation states from q_0 (``ltlcert.rl.evaluate``:
+  the criterion and horizon of the reported success rate) — the learning curve of Figure 2.
+  The evaluation draws from no training stream, so it changes nothing in the run.
+
+The CSV files are written before the checkpoint: a run killed between the two resumes from
+the older checkpoint and writes them again, so they never fall behind it.
 """
 
 from __future__ import annotations
@@ -51,10 +63,18 @@ from ltlcert.rl.buffer import ReplayBuffer
 from ltlcert.rl.ddpg import DDPG, DDPGConfig, ExplorationNoise
 from ltlcert.rl.epsilon import choose_epsilon_jumps
 
-__all__ = ["train", "TrainResult", "load_agent", "CURVE_FIELDS"]
+__all__ = ["train", "TrainResult", "load_agent", "CURVE_FIELDS", "DIAGNOSTIC_FIELDS",
+           "PROGRESS_FIELDS", "DIAGNOSTICS_EVERY", "PROGRESS_EVERY"]
 
 CURVE_FIELDS = ("step", "member", "seed", "episode", "return", "length",
-                "normalized_reward", "success")
+                "normalized_reward", "success", "q_init")
+DIAGNOSTIC_FIELDS = ("step", "member", "seed", "critic_loss", "actor_loss", "q",
+                     "critic_grad_norm", "actor_grad_norm", "noise_rms")
+PROGRESS_FIELDS = ("step", "member", "seed", "successes", "n", "rate", "reached_accepting")
+#: Steps between two rows of diagnostics.csv (per member).
+DIAGNOSTICS_EVERY = 1000
+#: Default steps between two evaluations of progress.csv.
+PROGRESS_EVERY = 50_000
 METHODS = ("fixed", "uniform")
 
 
@@ -74,14 +94,23 @@ def _atomic_torch_save(obj: Any, path: Path) -> None:
         torch.save(obj, tmp)
 
 
-def _curves_csv(rows: list[list[float]]) -> str:
+def _csv(fields: tuple[str, ...], rows: list[list[float]], floats: tuple[str, ...]) -> str:
+    """CSV text of float rows: the ``floats`` columns exactly (repr), the others as ints."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CURVE_FIELDS)
+    w.writerow(fields)
+    is_float = [f in floats for f in fields]
     for r in rows:
-        w.writerow([int(r[0]), int(r[1]), int(r[2]), int(r[3]), repr(r[4]), int(r[5]),
-                    repr(r[6]), int(r[7])])
+        w.writerow([repr(float(v)) if f else int(v) for v, f in zip(r, is_float)])
     return buf.getvalue()
+
+
+#: The CSV files of a run: name → (columns, float columns, the _Loop attribute with the rows).
+_TABLES = {
+    "curves.csv": (CURVE_FIELDS, ("return", "normalized_reward"), "curves"),
+    "diagnostics.csv": (DIAGNOSTIC_FIELDS, DIAGNOSTIC_FIELDS[3:], "diagnostics"),
+    "progress.csv": (PROGRESS_FIELDS, ("rate",), "progress"),
+}
 
 
 # -- state that a checkpoint must carry -----------------------------------------------------
@@ -125,7 +154,11 @@ class _Loop:
     episodes: np.ndarray       # (S,) finished episodes per member
     just_reset: np.ndarray     # (S,) bool: obs is an episode start
     last_row: int              # buffer row of the previous transition (ε patching)
+    ep_q0: np.ndarray          # (S,) automaton state each current episode started in
     curves: list[list[float]]
+    diagnostics: list[list[float]]
+    progress: list[list[float]]
+    noise_rms: np.ndarray      # (S,) RMS of the noise added at the last step
 
 
 def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
@@ -149,8 +182,8 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
 
 def train(cfg, method: str | None = None, steps: int | None = None, seed: int | None = None,
           out_dir: str | os.PathLike | None = None, *, resume: bool = True, n_seeds: int = 1,
-          progress: bool = False, callback: Callable[[int], None] | None = None
-          ) -> TrainResult:
+          progress: bool = False, callback: Callable[[int], None] | None = None,
+          progress_every: int = PROGRESS_EVERY) -> TrainResult:
     """Train S = ``n_seeds`` DDPG policies on the product MDP of ``cfg`` (Algorithm 2).
 
     Parameters
@@ -166,6 +199,7 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
         a run already trained ``steps`` or more is returned as it is, nothing rewritten.
     progress : show a tqdm bar with the recent return and success rate.
     callback : called as ``callback(t)`` after every step t (tests use it to interrupt).
+    progress_every : steps between two evaluations written to ``progress.csv`` (0: none).
 
     Returns
     -------
@@ -189,7 +223,9 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     gen = torch.Generator().manual_seed(seed)
     noise = ExplorationNoise(dcfg, (n_seeds, env.act_dim), rng)
     loop = _Loop(0, env.reset(seed), np.zeros(n_seeds), np.zeros(n_seeds, bool),
-                 np.zeros(n_seeds, np.int64), np.ones(n_seeds, bool), -1, [])
+                 np.zeros(n_seeds, np.int64), np.ones(n_seeds, bool), -1, env.q.copy(), [],
+                 [], [], np.zeros(n_seeds))
+    probe = _ProgressProbe(cfg, task, seed, progress_every)
     ckpt = run_dir / "checkpoint.pt"
     if resume and ckpt.exists():
         _check_same_run(run_dir, meta)
@@ -211,6 +247,7 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
             while loop.t < steps:
                 with torch.inference_mode():       # no autograd anywhere: cheaper dispatch
                     _step(loop, agent, buffer, env, rng, gen, noise, dcfg, seed)
+                probe(loop, agent)
                 if dcfg.checkpoint_every and loop.t % dcfg.checkpoint_every == 0:
                     save()
                 if bar is not None and (loop.t % 1000 == 0 or loop.t == steps):
@@ -275,7 +312,9 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
             raise TrainingError(f"step {loop.t}: the actor of member {bad} (seed {seed + bad}) "
                                 f"produced non-finite actions {pi[bad].tolist()}; training "
                                 f"diverged — lower ddpg.actor_lr / ddpg.critic_lr")
-        actions = np.clip(pi + noise(), -1.0, 1.0)
+        eps = noise()
+        loop.noise_rms = np.sqrt((eps * eps).mean(axis=1))
+        actions = np.clip(pi + eps, -1.0, 1.0)
     obs2, reward, terminated, truncated, info = env.step(actions)
     loop.last_row = buffer.add(loop.obs, actions, reward, info["final_obs"], terminated,
                                truncated)
@@ -286,11 +325,50 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
     if done.any():
         _finish_episodes(loop, np.flatnonzero(done), info["episode_step"], seed)
         noise.reset(done)
+        loop.ep_q0[done] = env.q[done]       # the new episodes' sampled q_init
     loop.just_reset = done
     loop.obs = obs2
     if len(buffer) >= max(dcfg.learning_starts, 1):
-        for _ in range(dcfg.updates_per_step):
-            agent.update(buffer.sample(dcfg.batch_size, gen), metrics=False)
+        for u in range(dcfg.updates_per_step):
+            log = u == 0 and loop.t % DIAGNOSTICS_EVERY == 0
+            m = agent.update(buffer.sample(dcfg.batch_size, gen), metrics=log)
+            if log:
+                _record_diagnostics(loop, m, seed)
+
+
+def _record_diagnostics(loop: _Loop, metrics: dict[str, torch.Tensor], seed: int) -> None:
+    cols = [metrics[k].numpy() for k in DIAGNOSTIC_FIELDS[3:-1]]
+    for k in range(len(loop.noise_rms)):
+        loop.diagnostics.append([loop.t, k, seed + k, *(float(c[k]) for c in cols),
+                                 float(loop.noise_rms[k])])
+
+
+class _ProgressProbe:
+    """Success of the current actors on the evaluation states from q_0, every ``every``
+    steps (progress.csv). Deterministic rollouts on an env of their own: no training stream
+    is touched."""
+
+    def __init__(self, cfg, task, seed: int, every: int):
+        from ltlcert.envs import initial_states
+
+        if every < 0:
+            raise ConfigError(f"progress_every must be ≥ 0, got {every}")
+        self.every, self.task, self.seed = every, task, seed
+        self.horizon = cfg.evaluation.horizon
+        self.states = initial_states(task.workspace, cfg.evaluation.n_initial,
+                                     cfg.evaluation.seed) if every else None
+
+    def __call__(self, loop: _Loop, agent: DDPG) -> None:
+        if not self.every or loop.t % self.every:
+            return
+        from ltlcert.rl.evaluate import evaluate
+
+        res = evaluate(agent, self.task, states=self.states, horizon=self.horizon)
+        n = res.success.shape[1]
+        for k in range(agent.n_members):
+            ok = int(res.success[k].sum())
+            loop.progress.append([loop.t, k, self.seed + k, ok, n, ok / n,
+                                  int(res.reached_accepting[k].sum())])
 
 
 def _finish_episodes(loop: _Loop, envs: np.ndarray, lengths: np.ndarray, seed: int) -> None:
@@ -298,7 +376,7 @@ def _finish_episodes(loop: _Loop, envs: np.ndarray, lengths: np.ndarray, seed: i
         n = int(lengths[i])
         loop.curves.append([loop.t, int(i), seed + int(i), int(loop.episodes[i]),
                             float(loop.ep_return[i]), n, float(loop.ep_return[i]) / n,
-                            int(loop.ep_success[i])])
+                            int(loop.ep_success[i]), int(loop.ep_q0[i])])
     loop.episodes[envs] += 1
     loop.ep_return[envs] = 0.0
     loop.ep_success[envs] = False
@@ -315,9 +393,18 @@ def _save(path: Path, run_dir: Path, agent, buffer, env, rng, gen, noise, loop: 
                       "episodes": torch.from_numpy(loop.episodes.copy()),
                       "just_reset": torch.from_numpy(loop.just_reset.copy()),
                       "last_row": loop.last_row,
-                      "curves": torch.tensor(loop.curves, dtype=torch.float64).reshape(-1, 8)}}
+                      "ep_q0": torch.from_numpy(loop.ep_q0.copy()),
+                      "noise_rms": torch.from_numpy(loop.noise_rms.copy()),
+                      **{attr: torch.tensor(getattr(loop, attr), dtype=torch.float64
+                                            ).reshape(-1, len(fields))
+                         for fields, _, attr in _TABLES.values()}}}
+    _write_tables(run_dir, loop)       # before the checkpoint: see the module docstring
     _atomic_torch_save(state, path)
-    atomic_write_text(run_dir / "curves.csv", _curves_csv(loop.curves))
+
+
+def _write_tables(run_dir: Path, loop: _Loop) -> None:
+    for name, (fields, floats, attr) in _TABLES.items():
+        atomic_write_text(run_dir / name, _csv(fields, getattr(loop, attr), floats))
 
 
 def _load(state: dict[str, Any], agent, buffer, env, rng, gen, noise) -> _Loop:
@@ -331,13 +418,15 @@ def _load(state: dict[str, Any], agent, buffer, env, rng, gen, noise) -> _Loop:
     return _Loop(int(lp["t"]), lp["obs"].numpy().copy(), lp["ep_return"].numpy().copy(),
                  lp["ep_success"].numpy().copy(), lp["episodes"].numpy().copy(),
                  lp["just_reset"].numpy().copy(), int(lp["last_row"]),
-                 lp["curves"].tolist())
+                 lp["ep_q0"].numpy().copy(), lp["curves"].tolist(),
+                 lp["diagnostics"].tolist(), lp["progress"].tolist(),
+                 lp["noise_rms"].numpy().copy())
 
 
 def _discard_old_run(run_dir: Path) -> None:
     """Starting over: the old checkpoint and curves must go before config.json is rewritten,
     or a later plain (resuming) run would continue the old checkpoint under the new config."""
-    for name in ("checkpoint.pt", "curves.csv"):
+    for name in ("checkpoint.pt", *_TABLES):
         (run_dir / name).unlink(missing_ok=True)
 
 

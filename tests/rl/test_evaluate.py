@@ -102,7 +102,7 @@ def test_cli_smoke_train_evaluate_plot(tmp_path, capsys):
                  "--out", str(run), "--set", "ddpg.hidden=[64, 64]",
                  "--set", "ddpg.learning_starts=500", "--no-progress"]) == 0
     rows = (run / "curves.csv").read_text().splitlines()
-    assert rows[0] == "step,member,seed,episode,return,length,normalized_reward,success"
+    assert rows[0] == "step,member,seed,episode,return,length,normalized_reward,success,q_init"
     lengths = [int(r.split(",")[5]) for r in rows[1:]]
     # Episodes end at 200 steps or on a completed acceptance round (episode.end_on_acceptance).
     assert len(rows) >= 1 + 2000 // 200 and max(lengths) <= 200 and sum(lengths) <= 2000
