@@ -1,13 +1,20 @@
 """``ltlcert evaluate``: success rate of a trained run from fixed initial states.
 
-    ltlcert evaluate RUN_DIR [--initial-states N] [--horizon H] [--json]
+    ltlcert evaluate RUN_OR_POLICY [--initial-states N] [--state-seed S] [--horizon H]
+                     [--records] [--json] [--out FILE]
 
-Each seed of the run is simulated closed loop from the same N initial states (default: the
-config's evaluation.n_initial, 30) for H steps (evaluation.horizon, 600), from q_0 with V full.
-A trace succeeds when it avoids traps and takes an edge of every acceptance set in the last
-half of the horizon (for co-safety formulas: an accepting transition within H; see
-``ltlcert.rl.evaluate``). Prints the rate and its 95% Clopper–Pearson interval per seed and
-pooled, and writes RUN_DIR/evaluation.json.
+RUN_OR_POLICY is a run directory of ltlcert train or a committed policy (a directory with
+policy.npz and config.json, e.g. experiments/results/archive/runs/RUN). Each seed of the run
+is simulated closed loop, on its own, from the same N initial states (default: the config's
+evaluation.n_initial, 30, drawn with evaluation.seed) for H steps (evaluation.horizon, 600),
+from q_0 with V full. A trace succeeds when it avoids traps and takes an edge of every
+acceptance set in the last half of the horizon (for co-safety formulas: an accepting
+transition within H; see ltlcert.rl.evaluate). Prints the rate and its 95% Clopper-Pearson
+interval per seed and pooled; --records adds each state's record (success, first accepting
+step, trapped, final automaton state), which is what the archive of a reproduction holds
+(--state-seed = evaluation.seed + 1 and --initial-states 1000 give its large set). Writes
+RUN_DIR/evaluation.json for a run directory; a committed policy is never written into
+(use --out).
 """
 
 from __future__ import annotations
@@ -23,9 +30,17 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("evaluate", help="success rate of a trained run",
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run_dir", help="directory written by ltlcert train")
+    p.add_argument("run_dir", metavar="RUN_OR_POLICY",
+                   help="directory written by ltlcert train, or a committed policy directory")
     p.add_argument("--initial-states", type=int, default=None, metavar="N",
                    help="number of fixed initial states (default: evaluation.n_initial)")
+    p.add_argument("--state-seed", type=int, default=None, metavar="S",
+                   help="seed of the initial states (default: evaluation.seed)")
+    p.add_argument("--records", action="store_true",
+                   help="add every state's record per seed to the JSON")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="write the JSON here (default: RUN_DIR/evaluation.json for a run "
+                        "directory, nothing for a committed policy)")
     p.add_argument("--horizon", type=int, default=None, help="closed-loop steps "
                    "(default: evaluation.horizon)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -33,9 +48,10 @@ def register(subparsers) -> None:
 
 
 def _run(args) -> int:
-    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.config import build_task, check_seed_range, config_from_dict
+    from ltlcert.envs import initial_states
     from ltlcert.errors import ConfigError
-    from ltlcert.rl.evaluate import evaluate
+    from ltlcert.rl.evaluate import EvalResult, evaluate
     from ltlcert.outputs import atomic_write_text
     from ltlcert.rl.train import load_agent
 
@@ -46,11 +62,23 @@ def _run(args) -> int:
     if n < 1:   # checked here: deeper down it is an internal n_envs, or a numpy error
         raise ConfigError(f"--initial-states must be ≥ 1, got {n}")
     h = ev.horizon if args.horizon is None else args.horizon
-    seeds = [meta["seed"] + k for k in range(meta["n_seeds"])]
-    res = evaluate(agent, build_task(cfg), n_initial=n, horizon=h, seed=ev.seed, seeds=seeds)
+    state_seed = ev.seed if args.state_seed is None else args.state_seed
+    check_seed_range(state_seed, 1, "--state-seed")
+    task = build_task(cfg)
+    states = initial_states(task.workspace, n, state_seed)
+    # Member by member, as reproduce's evaluation jobs do, so the records are theirs exactly.
+    res = EvalResult.stack([evaluate(agent.member(k), task, states=states, horizon=h,
+                                     seeds=[meta["seed"] + k])
+                            for k in range(agent.n_members)])
     out = {"run_dir": str(args.run_dir), "method": meta["method"], "steps": meta["steps"],
-           **res.summary()}
-    atomic_write_text(Path(args.run_dir) / "evaluation.json", json.dumps(out, indent=2) + "\n")
+           "state_seed": state_seed, **res.summary()}
+    if args.records:
+        out["records"] = [{"seed": s, **r} for s, r in zip(res.seeds, res.records())]
+    run_dir = Path(args.run_dir)
+    target = Path(args.out) if args.out else (
+        run_dir / "evaluation.json" if (run_dir / "checkpoint.pt").exists() else None)
+    if target is not None:
+        atomic_write_text(target, json.dumps(out, indent=2) + "\n")
     if args.json:
         print(json.dumps(out))
         return 0

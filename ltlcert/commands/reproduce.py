@@ -44,7 +44,8 @@ def register(subparsers) -> None:
                    help="seeds per method and config (3; quick: 1)")
     p.add_argument("--batch-seeds", nargs="+", default=None, metavar="K|CFG=K",
                    help="train K seeds as one batched run (one process, more env-steps/s per "
-                        "core); CFG=K sets it for one config, e.g. 3 example1=2 (1)")
+                        "core); CFG=K sets it for one config, e.g. 3 example1=2, and "
+                        "CFG=K1+K2+... gives the sizes of its groups, e.g. example1=1+2+3 (1)")
     p.add_argument("--seed0", type=int, default=0, metavar="S", help="first seed (0)")
     p.add_argument("--steps", type=int, default=None, metavar="N",
                    help="training steps per run (the config's: 1000000; quick: 3000)")
@@ -60,6 +61,10 @@ def register(subparsers) -> None:
                    help="report directory (experiments/results; quick: runs/quick)")
     p.add_argument("--work", default=None, metavar="DIR",
                    help="jobs and training runs (runs/reproduce; quick: runs/quick/work)")
+    p.add_argument("--archive", default=None, metavar="DIR",
+                   help="the committed evidence: finished jobs, policies and records, read "
+                        "before the run where the work dir lacks them and updated after it "
+                        "(OUT/archive)")
     p.add_argument("--n-eval", type=int, default=None, metavar="N",
                    help="fixed initial states of the paper's measure (config: 30)")
     p.add_argument("--n-large", type=int, default=None, metavar="N",
@@ -112,10 +117,11 @@ def _batching(items: list[str]) -> dict:
     for item in items:
         name, sep, value = item.rpartition("=")
         try:
-            k = int(value)
+            sizes = tuple(int(v) for v in value.split("+"))
         except ValueError:
-            raise ConfigError(f"--batch-seeds {item!r}: expected K or CFG=K with an integer K"
-                              ) from None
+            raise ConfigError(f"--batch-seeds {item!r}: expected K, CFG=K or CFG=K1+K2+… "
+                              f"with integers") from None
+        k = sizes if len(sizes) > 1 else sizes[0]
         if sep:
             out.setdefault("batch_by_config", {})[Path(name).stem] = k
         else:
@@ -130,7 +136,7 @@ def command_line(args: argparse.Namespace) -> str:
         if getattr(args, flag):
             parts.append("--" + flag.replace("_", "-"))
     for name in ("seeds", "seed0", "steps", "jobs", "backend", "ray_address", "out", "work",
-                 "n_eval", "n_large", "horizon", "grid"):
+                 "archive", "n_eval", "n_large", "horizon", "grid"):
         value = getattr(args, name)
         if value is not None and not (name == "seed0" and value == 0) and not (
                 name == "backend" and value == "process"):
@@ -145,6 +151,7 @@ def command_line(args: argparse.Namespace) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from ltlcert.outputs import output_dir
+    from ltlcert.reproduce.archive import ARCHIVE_NAME
     from ltlcert.reproduce.jobs import build_jobs
     from ltlcert.reproduce.pipeline import reproduce
     from ltlcert.reproduce.report import console_table
@@ -161,9 +168,10 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:   # only an absent --jobs means "CPU count"
         raise ConfigError(f"--jobs must be ≥ 1, got {args.jobs}")
     n_jobs = args.jobs or os.cpu_count() or 1
+    archive = Path(args.archive) if args.archive else out / ARCHIVE_NAME
     if args.dry_run:
         for j in build_jobs(plan):
-            mark = "done" if is_done(work, j) else "todo"
+            mark = "done" if is_done(work, j) or is_done(archive, j) else "todo"
             print(f"{mark}  {j.id}" + (f"  (after {', '.join(j.deps)})" if j.deps else ""))
         return 0
     if plan.quick:
@@ -172,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
     summary, rep = reproduce(plan, out, work, backend=args.backend, n_jobs=n_jobs,
                              address=args.ray_address, figures=not args.no_figures,
                              command=command_line(args), log=log,
-                             report_only=args.report_only)
+                             report_only=args.report_only, archive=archive)
     label = None if not summary else next(iter(next(iter(summary.values())).values())
                                           ).get("label")
     print(console_table(summary, label))
@@ -180,8 +188,12 @@ def run(args: argparse.Namespace) -> int:
           f"{len(rep.failed)} failed, {len(rep.blocked)} blocked ({rep.wall_s:.0f} s)")
     for jid, msg in rep.failed.items():
         print(f"  FAILED {jid}: {msg}  (see {work / 'jobs' / jid / 'error.txt'})")
-    written = ", ".join(p.name for p in rep.written) or "nothing (no run evaluated yet)"
+    into_archive = [p for p in rep.written if archive in p.parents]
+    written = ", ".join(p.name for p in rep.written if p not in into_archive) or \
+        "nothing (no run evaluated yet)"
     print(f"wrote into {out}: {written} (work dir: {work})")
+    if into_archive:
+        print(f"archive {archive}: {len(into_archive)} file(s) added or updated")
     # The audit and the cross-validation are extras of the report: their failures are
     # printed above but only a missing training, evaluation or abstraction fails the run.
     core = [j for j in [*rep.failed, *rep.blocked] if j.split("/")[0] not in OPTIONAL_KINDS]

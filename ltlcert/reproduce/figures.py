@@ -2,8 +2,10 @@
 
 1. ``figure1_trajectories.png`` — closed-loop trajectories of every seed from the paper's
    start points (the ``evaluation.starts`` of each config), over the regions;
-2. ``figure2_reward_curves.png`` — normalised reward (return / episode length) against
-   training steps, mean over seeds with a ±1 std band (one curve per method);
+2. ``figure2_learning_curves.png`` — what can be compared across methods
+   (``ltlcert.rl.curves``): the success of the current actor on the 30 states from q_0 at
+   the checkpoints of ``progress.csv``, and the normalised reward (return / episode length) of
+   the training episodes that start in q_0, binned; mean over seeds with a ±1 std band;
 3. ``figure3_success.png`` — success rates with pooled 95% Clopper–Pearson intervals beside
    the paper's numbers and the satisfiable fraction.
 """
@@ -19,7 +21,7 @@ import numpy as np
 from ltlcert.reproduce.jobs import METHODS, Job
 from ltlcert.reproduce.report import finished_evaluations
 from ltlcert.reproduce.runner import load_result
-from ltlcert.rl.plot import binned_curve, save_png
+from ltlcert.rl.plot import save_png
 
 __all__ = ["write_figures"]
 
@@ -41,6 +43,28 @@ def _draw_regions(ax, cfg_data: Mapping[str, Any]) -> None:
     ax.set_xlim(b[0], b[1])
     ax.set_ylim(b[2], b[3])
     ax.set_aspect("equal")
+
+
+def _progress_curve(learning: list[dict[str, Any]]):
+    """(steps, (seeds, points) success rates) at the checkpoints all seeds share."""
+    rows = [dict(zip(lr["progress"]["step"], np.divide(lr["progress"]["successes"],
+                                                       lr["progress"]["n"])))
+            for lr in learning]
+    steps = sorted(set.intersection(*(set(r) for r in rows))) if rows else []
+    if not steps:
+        return None, None
+    return np.array(steps), np.array([[r[t] for t in steps] for r in rows])
+
+
+def _reward_curve(learning: list[dict[str, Any]]):
+    """(bin ends, (seeds, bins) mean normalised reward of q_0 episodes; NaN: none)."""
+    if not learning:
+        return None, None
+    x = np.array(learning[0]["reward_q0"]["bin_end"])
+    y = np.array([[np.nan if v is None else v for v in lr["reward_q0"]["normalized_reward"]]
+                  for lr in learning if len(lr["reward_q0"]["bin_end"]) == len(x)])
+    keep = ~np.all(np.isnan(y), axis=0)
+    return (x[keep], y[:, keep]) if keep.any() else (None, None)
 
 
 def _stem_config(jobs: Sequence[Job], stem: str) -> Mapping[str, Any]:
@@ -82,34 +106,32 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
     save_png(fig, paths[-1], dpi=80, bbox_inches=None)
     plt.close(fig)
 
-    fig, axes = plt.subplots(1, len(stems), figsize=(max(4.5 * len(stems), 8), 4),
+    fig, axes = plt.subplots(2, len(stems), figsize=(max(4.5 * len(stems), 8), 7.5),
                              squeeze=False)
-    for ax, stem in zip(axes[0], stems):
+    for c, stem in enumerate(stems):
         for method in METHODS:
-            res = _evals(finished, work, stem, method)
-            steps = summary[stem][method].get("steps", 0)
-            if not res or steps <= 0:
-                continue
-            step = np.concatenate([r["curves"]["step"] for r in res]).astype(float)
-            val = np.concatenate([r["curves"]["normalized_reward"] for r in res])
-            seed = np.concatenate([np.full(len(r["curves"]["step"]), k)
-                                   for k, r in enumerate(res)])
-            if not len(step):
-                continue
-            # About 40 bins, but never emptier than one episode per bin and seed.
-            n_bins = int(np.clip(min(len(r["curves"]["step"]) for r in res), 1, 40))
-            mid, m, s = binned_curve(step, val, seed, n_bins, steps)
-            ax.plot(mid, m, color=COLOURS[method], marker=".",
-                    label=f"{method} ({len(res)} seed{'s' if len(res) > 1 else ''})")
-            ax.fill_between(mid, m - s, m + s, color=COLOURS[method], alpha=0.25)
-        ax.set_title(stem, fontsize=9)
-        ax.set_xlabel("training steps")
-        ax.set_ylabel("normalised reward")
-        ax.legend(fontsize=7)
-    fig.suptitle("Normalised reward, mean ± std over seeds (1 seed: over the episodes of a "
-                 "bin)" + suffix, fontsize=10)
+            learning = [r["learning"] for r in _evals(finished, work, stem, method)
+                        if "learning" in r]
+            n = f"{method} ({len(learning)} seed{'s' if len(learning) != 1 else ''})"
+            for ax, (x, y) in zip(axes[:, c], (_progress_curve(learning),
+                                               _reward_curve(learning))):
+                if x is None:
+                    continue
+                m, sd = np.nanmean(y, axis=0), np.nanstd(y, axis=0)
+                ax.plot(x, m, color=COLOURS[method], marker=".", label=n)
+                ax.fill_between(x, m - sd, m + sd, color=COLOURS[method], alpha=0.25)
+        axes[0, c].set_title(stem, fontsize=9)
+        axes[0, c].set_ylabel("success from q₀ (30 states)")
+        axes[0, c].set_ylim(-0.05, 1.05)
+        axes[1, c].set_ylabel("normalised reward, episodes from q₀")
+        axes[1, c].set_xlabel("training steps")
+        for ax in axes[:, c]:
+            ax.legend(fontsize=7)
+    fig.suptitle("Learning, mean ± std over seeds: success of the current actor from q₀, and "
+                 "the normalised reward of the training episodes that start in q₀" + suffix,
+                 fontsize=9)
     fig.tight_layout()
-    paths.append(out / "figure2_reward_curves.png")
+    paths.append(out / "figure2_learning_curves.png")
     save_png(fig, paths[-1], dpi=80, bbox_inches=None)
     plt.close(fig)
 

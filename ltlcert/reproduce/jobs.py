@@ -87,7 +87,8 @@ class Plan:
     audit_sweep_rg: bool = True         # r_g/10, r_g, 10 r_g (False: the config's r_g only)
     crossval_map: int = 12              # k × k start positions of the cross-validation maps
     batch_seeds: int = 1                # seeds trained together in one batched run
-    batch_by_config: Mapping[str, int] = field(default_factory=dict)   # stem → K override
+    # stem → K, or the sizes of consecutive groups (1, 2, 3: seeds s0 | s0+1..2 | s0+3..5)
+    batch_by_config: Mapping[str, int | tuple[int, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         # Everything a job would trip over later is checked here, before any job runs.
@@ -105,18 +106,26 @@ class Plan:
         flags = {"--batch-seeds": self.batch_seeds,
                  **{f"--batch-seeds {n}": k for n, k in self.batch_by_config.items()}}
         for flag, k in flags.items():
-            if not isinstance(k, int) or k < 1:
+            sizes = k if isinstance(k, tuple) else (k,)
+            if not sizes or any(not isinstance(x, int) or x < 1 for x in sizes):
                 raise ConfigError(f"{flag}: must be an integer ≥ 1, got {k!r}")
+            if isinstance(k, tuple) and sum(k) != self.seeds:
+                raise ConfigError(f"{flag}: the group sizes {'+'.join(map(str, k))} add up "
+                                  f"to {sum(k)} seeds, --seeds is {self.seeds}")
 
-    def batch_for(self, stem: str) -> int:
-        """Seeds per batched training run of config ``stem``."""
-        return int(self.batch_by_config.get(stem, self.batch_seeds))
+    def batch_for(self, stem: str) -> int | tuple[int, ...]:
+        """Seeds per batched training run of config ``stem`` (or the group sizes)."""
+        k = self.batch_by_config.get(stem, self.batch_seeds)
+        return tuple(k) if isinstance(k, (tuple, list)) else int(k)
 
 
-def seed_groups(seed0: int, seeds: int, k: int) -> list[tuple[int, ...]]:
+def seed_groups(seed0: int, seeds: int, k: int | tuple[int, ...]) -> list[tuple[int, ...]]:
     """Seeds seed0 … seed0+seeds−1 in runs of ``k``; the remainder comes *first*, so that
     growing a 1-seed reproduction to 3 seeds with k = 2 keeps the finished seed-0 run
-    (groups (0,), (1, 2))."""
+    (groups (0,), (1, 2)). A tuple ``k`` gives the sizes of the groups in order."""
+    if isinstance(k, tuple):
+        bounds = [seed0 + sum(k[:i]) for i in range(len(k) + 1)]
+        return [tuple(range(a, b)) for a, b in zip(bounds[:-1], bounds[1:])]
     rem, s, out = seeds % k, seed0, []
     if rem:
         out.append(tuple(range(s, s + rem)))
@@ -218,8 +227,10 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
     tid = f"train/{stem}/{method}/s{label or seed}"
     jobs = [Job(tid, "train", tp)]
     for member, s in enumerate(group):
+        # record_version 2: final automaton states and the q_0 learning curves.
         ep = {"train": tid, "run": tp["run"], "config": data, "method": method, "seed": s,
-              "steps": steps, "sets": sets, "horizon": horizon, "starts": starts}
+              "steps": steps, "sets": sets, "horizon": horizon, "starts": starts,
+              "record_version": 2}
         if label:
             ep.update(member=member, seed0=seed, n_seeds=len(group))
         jobs.append(Job(f"evaluate/{stem}/{method}/s{s}", "evaluate", ep, (tid,)))

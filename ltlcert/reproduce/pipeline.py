@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+from ltlcert.reproduce.archive import ARCHIVE_NAME, export_archive, import_archive
 from ltlcert.reproduce.jobs import Plan, build_jobs
 from ltlcert.reproduce.report import (finished_evaluations, finished_ids, run_label,
                                       write_report)
@@ -49,18 +50,26 @@ def _finished_label(plan: Plan, jobs, done) -> str | None:
 def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
               backend: str = "process", n_jobs: int = 1, address: str | None = None,
               limit: int | None = None, command: str | None = None, figures: bool = True,
-              log: Callable[[str], None] | None = None, report_only: bool = False
-              ) -> tuple[dict[str, Any], RunReport]:
+              log: Callable[[str], None] | None = None, report_only: bool = False,
+              archive: str | os.PathLike | None = None) -> tuple[dict[str, Any], RunReport]:
     """Run the reproduction of ``plan`` and write its report into ``out``.
 
     Jobs and training runs live in ``work`` (checkpoints: not for committing); finished jobs
     there are skipped. ``n_jobs == 1`` runs the jobs in this process. Returns the summary
     (``summary.json``) and the :class:`RunReport` of this invocation. ``report_only`` runs
     nothing and reports the finished jobs (the unfinished ones are listed as blocked).
+
+    ``archive`` (default ``out/archive``) is the committed evidence
+    (:mod:`ltlcert.reproduce.archive`): its finished jobs are laid into ``work`` first where
+    ``work`` has none of its own, and every finished job is exported to it afterwards.
     """
     jobs = build_jobs(plan)
     meta = run_meta(plan, command)   # the commit the run started from
     be = "inline" if n_jobs == 1 and backend == "process" else backend
+    archive = Path(out) / ARCHIVE_NAME if archive is None else Path(archive)
+    imported = import_archive(archive, Path(work))
+    if imported and log is not None:
+        log(f"{imported} finished job(s) taken from {archive}")
     if not report_only:
         rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
@@ -74,4 +83,5 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
                     "failed": rep.failed, "blocked": rep.blocked}
     summary = write_report(jobs, Path(work), Path(out), meta, figures=figures,
                            written=rep.written, done=done)
+    rep.written += export_archive(jobs, Path(work), archive, done)
     return summary, rep

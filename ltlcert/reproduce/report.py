@@ -25,12 +25,13 @@ import numpy as np
 
 from ltlcert.reproduce.jobs import METHODS, PAPER_SUCCESS, QUICK_LABEL, Job
 from ltlcert.reproduce.runner import is_done, load_result
-from ltlcert.reproduce.stats import (clopper_pearson, mean_std, newcombe_difference,
-                                     welch_difference)
+from ltlcert.reproduce.stats import (binomial_greater_than, clopper_pearson,
+                                     mann_whitney_greater, mean_std, newcombe_difference,
+                                     t_greater_than, welch_difference)
 from ltlcert.outputs import atomic_write_text
 
-__all__ = ["summarize", "finished_ids", "finished_evaluations", "markdown_tables", "write_report", "format_table",
-           "console_table", "run_label"]
+__all__ = ["summarize", "finished_ids", "finished_evaluations", "markdown_tables",
+           "write_report", "format_table", "console_table", "run_label", "seed_level_table"]
 
 METHOD_NAMES = {"fixed": "standard (fixed q₀)", "uniform": "ours (uniform q_init)"}
 
@@ -104,6 +105,11 @@ def summarize(jobs: Sequence[Job], work: Path, meta: Mapping[str, Any],
             u["gap_vs_fixed_seeds"] = {
                 "difference": d, "ci": None if lo is None else [lo, hi],
                 "method": "Welch t over per-seed rates (30 states)"}
+            u["gap_vs_fixed_mann_whitney"] = {
+                "p_one_sided": mann_whitney_greater(u["success_per_seed"],
+                                                    f["success_per_seed"]),
+                "method": "Mann–Whitney U, one-sided (H1: ours > standard), per-seed rates "
+                          "(30 states)"}
     return out
 
 
@@ -147,14 +153,39 @@ def _method_entry(stem: str, method: str, evals: list[Job], work: Path, sat, aud
     if paper is not None and res:
         e["vs_paper"] = e["success_mean"] - paper
         e["meets_paper"] = bool(e["success_mean"] >= paper - 1e-9)
+    if paper is not None and len(res) >= 2:
+        e["vs_paper_tests"] = {
+            "t_one_sample_p": t_greater_than(e["success_per_seed"], paper),
+            "binomial_pooled_p": binomial_greater_than(e["success_successes"],
+                                                       e["success_trials"], paper),
+            "method": "one-sided, H1: success > the paper's k/30: one-sample t over the "
+                      "per-seed rates (seed level); exact binomial over the pooled traces"}
     e["audit"] = _audit_summary(audit)
     cv = [(j.params["run"], load_result(work, j.id)) for j in done.values()
           if j.kind == "crossval" and j.id.startswith(f"crossval/{stem}/{method}/")]
     if cv:
         e["crossval"] = [row for run, r in cv for row in _crossval_rows(run, r)]
-    e.update({k: meta[k] for k in ("quick", "label", "command", "git_commit", "versions")
-              if k in meta})
+    e.update({k: meta[k] for k in ("quick", "label") if k in meta})
+    e["provenance"] = _provenance(stem, method, work, done)
     return e
+
+
+def _provenance(stem: str, method: str, work: Path, done: Mapping[str, Job]) -> dict[str, Any]:
+    """Where the training jobs of (stem, method) ran: commits, dirty trees, CPUs, versions,
+    time — from each job's own record (older records without it: the run's config.json)."""
+    rows = []
+    for j in sorted((j for j in done.values() if j.kind == "train"
+                     and j.id.startswith(f"train/{stem}/{method}/")), key=lambda j: j.id):
+        r = load_result(work, j.id)
+        if "git_commit" not in r:
+            cfg_path = Path(work) / "runs" / j.params["run"] / "config.json"
+            cfg = json.loads(cfg_path.read_text()) if cfg_path.exists() else {}
+            r = {**{k: cfg.get(k) for k in ("git_commit", "git_dirty", "versions")}, **r}
+        rows.append({"job": j.id, **{k: r.get(k) for k in
+                     ("git_commit", "git_dirty", "cpu", "versions", "wall_s", "cpu_s")}})
+    return {"jobs": rows,
+            "commits": sorted({r["git_commit"] for r in rows if r["git_commit"]}),
+            "git_dirty": any(bool(r["git_dirty"]) for r in rows)}
 
 
 def _audit_summary(audit: Mapping[str, Any] | None) -> dict[str, Any] | None:
@@ -270,6 +301,7 @@ def markdown_tables(summary: Mapping[str, Any], label: str | None = None) -> str
             + format_table(["config", "paper standard", "standard", "95% CI", "paper ours",
                             "ours", "95% CI", "gap (ours − std)", "gap, seed level (Welch)",
                             "seeds", "steps"], t1)
+            + seed_level_table(summary)
             + "\n### Table 2 — success on the large evaluation set, and per seed\n\n"
             + "per seed: rate on the 30 states with its own 95% Clopper–Pearson interval.\n\n"
             + format_table(["config", "method", "states", "success", "95% CI (pooled)",
@@ -296,6 +328,56 @@ def console_table(summary: Mapping[str, Any], label: str | None = None) -> str:
     return "\n".join(lines)
 
 
+def _provenance_lines(summary: Mapping[str, Any]) -> str:
+    """The commits the training jobs ran at (from their records, not from this invocation,
+    so that a report regenerated from the archive is the same file)."""
+    jobs: dict[str, list[str]] = {}
+    dirty = False
+    for by in summary.values():
+        for e in by.values():
+            prov = e.get("provenance", {})
+            dirty |= bool(prov.get("git_dirty"))
+            for r in prov.get("jobs", []):
+                jobs.setdefault(r["git_commit"] or "unknown", []).append(r["job"])
+    if not jobs:
+        return "No training job has finished.\n"
+    lines = ["Training jobs ran at these commits (per-job records: `summary.json`, "
+             "`provenance`):\n"]
+    lines += [f"* `{c[:12]}`: {len(ids)} job(s)" for c, ids in sorted(jobs.items())]
+    if dirty:
+        lines.append("* some ran on a tree with uncommitted changes (git_dirty)")
+    return "\n".join(lines) + "\n"
+
+
+def _p(x: float | None) -> str:
+    return "–" if x is None else (f"{x:.3f}" if x >= 0.001 else f"{x:.1e}")
+
+
+def _seed_rates(e: Mapping[str, Any]) -> str:
+    return ", ".join(f"{100 * r:.1f}" for r in e.get("success_per_seed", [])) or "–"
+
+
+def seed_level_table(summary: Mapping[str, Any]) -> str:
+    """Table 1b: per-seed rates and the seed-level tests of each config."""
+    rows = []
+    for stem, by in summary.items():
+        f, u = by["fixed"], by["uniform"]
+        g = u.get("gap_vs_fixed_seeds")
+        mw = u.get("gap_vs_fixed_mann_whitney") or {}
+        tu, tf = u.get("vs_paper_tests") or {}, f.get("vs_paper_tests") or {}
+        rows.append([stem, f"{f['seeds']}/{u['seeds']}", _seed_rates(f), _seed_rates(u),
+                     "–" if not g or g["ci"] is None else _ci(g["ci"]),
+                     _p(mw.get("p_one_sided")), _p(tu.get("t_one_sample_p")),
+                     _p(tf.get("t_one_sample_p"))])
+    return ("\n### Table 1b — seed-level tests (30 states)\n\n"
+            "Per-seed success rates (%); gap ours − standard: Welch 95% interval and the "
+            "one-sided Mann–Whitney U p-value (H1: ours > standard); p-values of one-sided "
+            "one-sample t tests H1: mean over seeds > the paper's k/30, for each method.\n\n"
+            + format_table(["config", "seeds (std/ours)", "standard per seed",
+                            "ours per seed", "gap, Welch 95%", "Mann–Whitney p",
+                            "ours > paper: t p", "standard > paper: t p"], rows))
+
+
 # -- files ------------------------------------------------------------------------------------
 def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, Any],
                  figures: bool = True, written: list[Path] | None = None,
@@ -313,9 +395,9 @@ def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, 
         return summary   # nothing evaluated yet: keep the report that is there
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True,
                                                   allow_nan=True) + "\n")
-    atomic_write_text(out / "tables.md", f"# Reproduction of the paper's Tables\n\n"
-                 f"Command: `{meta.get('command', '')}`  \ncommit: `{meta.get('git_commit')}`"
-                 f"\n\n" + markdown_tables(summary, meta.get("label")))
+    atomic_write_text(out / "tables.md", "# Reproduction of the paper's Tables\n\n"
+                      + _provenance_lines(summary) + "\n"
+                      + markdown_tables(summary, meta.get("label")))
     atomic_write_text(out / "run.json", json.dumps(dict(meta), indent=1, sort_keys=True) + "\n")
     paths = [out / "summary.json", out / "tables.md", out / "run.json"]
     if figures:

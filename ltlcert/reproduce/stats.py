@@ -20,7 +20,8 @@ import math
 import numpy as np
 from scipy import stats
 
-__all__ = ["clopper_pearson", "wilson", "newcombe_difference", "welch_difference", "mean_std"]
+__all__ = ["clopper_pearson", "wilson", "newcombe_difference", "welch_difference", "mean_std",
+           "mann_whitney_greater", "t_greater_than", "binomial_greater_than"]
 
 
 def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
@@ -77,3 +78,36 @@ def mean_std(values) -> tuple[float, float]:
     if x.size == 0:
         return (float("nan"), float("nan"))
     return (float(x.mean()), float(x.std(ddof=1)) if x.size > 1 else 0.0)
+
+
+def mann_whitney_greater(x, y) -> float | None:
+    """One-sided p-value of the Mann–Whitney U test that per-seed rates ``x`` tend to exceed
+    ``y`` (H1: P(X > Y) > 1/2), exact where scipy can be (no ties, small n), else the normal
+    approximation with tie correction; None with fewer than 2 seeds a side. With 6 seeds a
+    side the smallest attainable p is 1/924 ≈ 0.0011."""
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if x.size < 2 or y.size < 2:
+        return None
+    if np.all(x == x[0]) and np.all(y == x[0]):
+        return 1.0    # identical samples: no evidence either way (scipy would divide by 0)
+    return float(stats.mannwhitneyu(x, y, alternative="greater", method="auto").pvalue)
+
+
+def t_greater_than(x, value: float) -> float | None:
+    """One-sided p-value of the one-sample t test H1: mean(x) > ``value`` over per-seed
+    rates ``x`` (the seed-level question: does a new seed beat ``value`` on average?); None
+    with fewer than 2 seeds. Zero spread gives 0 or 1 (the mean is exact)."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.size < 2:
+        return None
+    if np.all(x == x[0]):
+        return 0.0 if x[0] > value else 1.0
+    return float(stats.ttest_1samp(x, value, alternative="greater").pvalue)
+
+
+def binomial_greater_than(k: int, n: int, value: float) -> float | None:
+    """One-sided exact binomial p-value H1: p > ``value`` for k successes in n pooled traces
+    (conditional on the trained seeds, like the pooled intervals); None without trials."""
+    if n <= 0:
+        return None
+    return float(stats.binomtest(int(k), int(n), float(value), alternative="greater").pvalue)

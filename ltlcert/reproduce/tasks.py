@@ -53,6 +53,7 @@ def _evaluate(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     import torch
 
     from ltlcert.config import build_task
+    from ltlcert.rl.curves import learning_record
     from ltlcert.rl.evaluate import evaluate
     from ltlcert.rl.train import load_agent
 
@@ -68,9 +69,7 @@ def _evaluate(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     agent, labels = agent.member(m), [int(p["seed"])]
     for name, states in evaluation_states(task.workspace, p["sets"]).items():
         r = evaluate(agent, task, states=states, horizon=horizon, seeds=labels)
-        out[name] = {"success": r.success[0].astype(int).tolist(),
-                     "first_accept": r.first_accept[0].tolist(),
-                     "trapped": r.trapped[0].astype(int).tolist()}
+        out[name] = r.records()[0]
     starts = np.asarray(p["starts"], dtype=np.float64).reshape(-1, 3)
     if len(starts):
         r = evaluate(agent, task, states=starts, horizon=horizon, seeds=labels)
@@ -79,30 +78,23 @@ def _evaluate(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
             {"start": s.tolist(), "success": bool(ok), "first_accept": int(k),
              "xy": np.round(r.states[0, i, :(k + 2 if k >= 0 else None), :2], 4).tolist()}
             for i, (s, ok, k) in enumerate(zip(starts, r.success[0], r.first_accept[0]))]
-    out["curves"] = _curve_rows(work / "runs" / p["run"] / "curves.csv", m)
+    out["learning"] = learning_record(work / "runs" / p["run"], m, task.ldba.initial,
+                                      int(meta["steps"]))
     return out
 
-
-def _curve_rows(path: Path, member: int = 0) -> dict[str, list[float]]:
-    """Member ``member``'s training curve: env step and normalised reward of each finished
-    episode."""
-    import csv
-
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.DictReader(fh) if int(r.get("member", 0)) == member]
-    return {"step": [int(r["step"]) for r in rows],
-            "normalized_reward": [float(r["normalized_reward"]) for r in rows],
-            "success": [int(r["success"]) for r in rows]}
 
 
 # -- training ---------------------------------------------------------------------------------
 def _train(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     from ltlcert.outputs import run_metadata
-    from ltlcert.rl.train import train
+    from ltlcert.rl.train import PROGRESS_EVERY, train
 
     t0, c0 = time.perf_counter(), time.process_time()
-    res = train(config_of(p["config"]), p["method"], int(p["steps"]), int(p["seed"]),
-                work / "runs" / p["run"], resume=True, n_seeds=int(p.get("n_seeds", 1)))
+    steps = int(p["steps"])
+    # Ten or more points of the learning curve also on short budgets (quick runs).
+    res = train(config_of(p["config"]), p["method"], steps, int(p["seed"]),
+                work / "runs" / p["run"], resume=True, n_seeds=int(p.get("n_seeds", 1)),
+                progress_every=min(PROGRESS_EVERY, max(steps // 10, 1)))
     # Provenance of this job: a resumed run records the segment this process trained (the
     # run's config.json keeps the commit it started at).
     return {"run": p["run"], "steps": int(res.steps), "episodes": len(res.curves),

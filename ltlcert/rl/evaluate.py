@@ -84,6 +84,23 @@ class EvalResult:
                         "reached_accepting": int(self.reached_accepting[k].sum())})
         return out
 
+    def records(self) -> list[dict[str, list[int]]]:
+        """Per member, the per-state record: success, step of the first accepting edge (−1:
+        none), trapped, and the automaton state at the horizon."""
+        return [{"success": self.success[k].astype(int).tolist(),
+                 "first_accept": self.first_accept[k].tolist(),
+                 "trapped": self.trapped[k].astype(int).tolist(),
+                 "final_q": self.q[k, :, -1].tolist()} for k in range(len(self.success))]
+
+    @classmethod
+    def stack(cls, parts: list["EvalResult"]) -> "EvalResult":
+        """The results of single members (same states and horizon) as one result."""
+        cat = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+        return cls(success=cat("success"), reached_accepting=cat("reached_accepting"),
+                   first_accept=cat("first_accept"), trapped=cat("trapped"),
+                   initial_states=parts[0].initial_states, states=cat("states"), q=cat("q"),
+                   horizon=parts[0].horizon, seeds=[s for p in parts for s in p.seeds])
+
     def summary(self, alpha: float = 0.05) -> dict[str, Any]:
         """Per-member rates plus the pooled rate over all members (S·n traces)."""
         k, n = int(self.success.sum()), int(self.success.size)

@@ -470,10 +470,20 @@ _META_KEYS = ("experiment", "ddpg", "method", "steps", "seed", "n_seeds")
 def load_agent(run_dir: str | os.PathLike) -> tuple[DDPG, dict[str, Any]]:
     """The trained agent of a run directory and its ``config.json`` contents.
 
+    ``run_dir`` may also be a committed policy (a directory with ``policy.npz`` and
+    ``config.json``, or the ``policy.npz`` file itself: :mod:`ltlcert.rl.policy`); a run
+    directory's ``checkpoint.pt`` is preferred when both are there.
+
     Raises ConfigError naming the run directory when config.json or checkpoint.pt is
     missing, unreadable, incomplete or does not fit the other."""
+    from ltlcert.rl.policy import POLICY_FILE, load_policy
+
     run_dir = Path(run_dir)
+    if run_dir.name == POLICY_FILE and run_dir.is_file():
+        run_dir = run_dir.parent
     meta = _read_meta(run_dir)
+    if not (run_dir / "checkpoint.pt").exists() and (run_dir / POLICY_FILE).exists():
+        return load_policy(run_dir, meta), meta
     state = _read_checkpoint(run_dir)
     try:
         dcfg = DDPGConfig.from_dict(meta["ddpg"])
@@ -510,7 +520,8 @@ def _read_meta(run_dir: Path) -> dict[str, Any]:
 def _read_checkpoint(run_dir: Path) -> dict[str, Any]:
     ckpt = run_dir / "checkpoint.pt"
     if not ckpt.exists():
-        raise ConfigError(f"{run_dir}: no checkpoint.pt; train first (ltlcert train)")
+        raise ConfigError(f"{run_dir}: no checkpoint.pt (nor policy.npz); train first "
+                          f"(ltlcert train)")
     try:
         state = torch.load(ckpt, weights_only=True)
     except Exception as e:   # torch.load raises many types (pickle, zip, OS, Runtime) on junk

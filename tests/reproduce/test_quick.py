@@ -1,5 +1,6 @@
 """``ltlcert reproduce --quick`` end to end on a tiny budget, through the CLI."""
 
+import csv
 import json
 import os
 import stat
@@ -32,10 +33,11 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
     text = capsys.readouterr().out
     assert len(saved) == 3 and all(n.startswith(".") and ".tmp" in n for n in saved)
     assert not list(out.glob(".*"))
-    for p in [*out.iterdir(), *(work / "jobs").rglob("*.json")]:
+    for p in [*(q for q in out.iterdir() if q.is_file()), *(work / "jobs").rglob("*.json"),
+              *(out / "archive").rglob("*.*")]:
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p      # not mkstemp's 0600
     assert (f"wrote into {out}: summary.json, tables.md, run.json, figure1_trajectories.png, "
-            f"figure2_reward_curves.png, figure3_success.png") in text
+            f"figure2_learning_curves.png, figure3_success.png") in text
     assert text.count("QUICK RUN — reduced budget, not the paper's numbers") == 2
     assert "example2        uniform" in text and "0 failed" in text
     s = json.loads((out / "summary.json").read_text())
@@ -45,7 +47,7 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
     assert s["example2"]["uniform"]["episode_steps"] == 200
     assert 0.0 <= e["success_mean"] <= 1.0 and e["satisfiable_fraction"] == 1.0
     assert "**QUICK RUN" in (out / "tables.md").read_text()
-    for name in ("figure1_trajectories", "figure2_reward_curves", "figure3_success"):
+    for name in ("figure1_trajectories", "figure2_learning_curves", "figure3_success"):
         assert (out / f"{name}.png").stat().st_size > 1000
     runs = {p.name.split("-")[1]: json.loads((p / "config.json").read_text())
             for p in (work / "runs").iterdir()}
@@ -128,5 +130,13 @@ def test_batched_seeds_end_to_end(tmp_path, capsys):
         res = json.loads((work / "jobs" / "evaluate" / "example2" / "uniform" / f"s{member}"
                           / "result.json").read_text())
         assert res["eval"]["success"] == ref[member].tolist()
-        rows = np.array(res["curves"]["step"])
-        assert len(rows) and (np.diff(rows) >= 0).all()
+        assert len(res["eval"]["final_q"]) == 4
+        progress = res["learning"]["progress"]
+        assert progress["step"] and (np.diff(progress["step"]) > 0).all()
+        assert all(0 <= k <= n for k, n in zip(progress["successes"], progress["n"]))
+        bins = res["learning"]["reward_q0"]
+        with open(run / "curves.csv", newline="") as fh:
+            from_q0 = [r for r in csv.DictReader(fh) if int(r["member"]) == member
+                       and int(r["q_init"]) == task.ldba.initial]
+        assert len(bins["bin_end"]) == len(bins["episodes"]) == 50
+        assert sum(bins["episodes"]) == len(from_q0)

@@ -42,6 +42,9 @@ def _fake(work, crossval=False):
                    "tight": {"satisfiable": [1] * 1000}}
         elif j.kind == "crossval":
             res = {"status": "ok", "result": {"sets": {"initial_states": CROSSVAL}}}
+        elif j.kind == "train":
+            res = {"git_commit": f"c0mm1t-{j.params['method']}", "git_dirty": False,
+                   "cpu": "test CPU", "wall_s": 1.5, "cpu_s": 1.4}
         else:
             res = {}
         _atomic_json(job_dir(work, j.id) / "result.json", res)
@@ -63,7 +66,12 @@ def test_summary_schema_and_numbers(tmp_path):
         assert e["seeds"] == 2 and e["steps"] == 1000 and e["episode_steps"] == 200
         assert e["satisfiable_fraction"] == pytest.approx(29 / 30)
         assert e["paper_success"] == {"fixed": 23 / 30, "uniform": 25 / 30}[m]
-        assert e["quick"] is False and e["command"] == "ltlcert reproduce"
+        assert e["quick"] is False and "command" not in e   # invocation-independent
+        prov = e["provenance"]
+        assert [r["job"] for r in prov["jobs"]] == [f"train/example1/{m}/s0",
+                                                    f"train/example1/{m}/s1"]
+        assert prov["commits"] == [f"c0mm1t-{m}"] and prov["git_dirty"] is False
+        assert prov["jobs"][0]["cpu"] == "test CPU" and prov["jobs"][0]["wall_s"] == 1.5
     f, u = s["example1"]["fixed"], s["example1"]["uniform"]
     assert f["success_per_seed"] == [0.5, 0.7]
     assert f["success_mean"] == pytest.approx(0.6)
@@ -85,6 +93,17 @@ def test_summary_schema_and_numbers(tmp_path):
     assert seeds["ci"] == pytest.approx([max(ci.low, -1), min(ci.high, 1)])
     assert seeds["ci"][1] - seeds["ci"][0] > hi - lo     # 2 seeds: far wider than pooled
     assert u["meets_paper"] is True and f["meets_paper"] is False
+    # Seed-level tests against scipy: Mann–Whitney (ours > standard), t vs the paper's k/30.
+    from scipy.stats import mannwhitneyu, ttest_1samp
+
+    assert u["gap_vs_fixed_mann_whitney"]["p_one_sided"] == pytest.approx(mannwhitneyu(
+        [0.9, 0.8], [0.5, 0.7], alternative="greater").pvalue)
+    for e, rates, k in ((u, [0.9, 0.8], 51), (f, [0.5, 0.7], 36)):
+        t = e["vs_paper_tests"]
+        assert t["t_one_sample_p"] == pytest.approx(ttest_1samp(
+            rates, e["paper_success"], alternative="greater").pvalue)
+        assert t["binomial_pooled_p"] == pytest.approx(binomtest(
+            k, 60, e["paper_success"], alternative="greater").pvalue)
 
 
 def test_missing_seeds_are_reported_not_invented(tmp_path):
@@ -110,7 +129,10 @@ def test_markdown_tables_of_a_summary(tmp_path):
             f"[{100 * wlo:.1f}, {100 * whi:.1f}] | 2/2 | 1,000 |") in md
     assert "| example1 | standard (fixed q₀) | 96.7% | 100.0% |" in md
     assert "s0: 50.0% [31.3, 68.7]; s1: 70.0% [50.6, 85.3]" in md
-    assert md.count("### Table") == 3
+    assert md.count("### Table") == 4
+    p_mw = s["example1"]["uniform"]["gap_vs_fixed_mann_whitney"]["p_one_sided"]
+    assert f"| example1 | 2/2 | 50.0, 70.0 | 90.0, 80.0 | [{100 * wlo:.1f}, {100 * whi:.1f}] | " \
+           f"{p_mw:.3f} |" in md
 
 
 def test_crossval_rows(tmp_path):

@@ -1,0 +1,124 @@
+"""The committed evidence of a reproduction: what a fresh clone re-checks it from.
+
+A reproduction's work directory (``runs/reproduce``) holds hundreds of megabytes of
+checkpoints and is never committed. Its *archive* (``experiments/results/archive`` for the
+default ``--out``) holds what the report was computed from and what is needed to re-check it:
+
+* ``jobs/<job id>/result.json`` and ``done.json`` — every finished job's result and key (the
+  evaluation records per state: success, first accepting step, trapped, final automaton
+  state; the satisfiable masks; the audits; the training jobs' provenance);
+* ``runs/<run>/`` per training run — ``policy.npz`` and ``config.json``
+  (:mod:`ltlcert.rl.policy`: final actor and critic of every seed), ``progress.csv`` (success
+  from q_0 during training), ``learning.csv`` (the binned q_0 reward curve,
+  :mod:`ltlcert.rl.curves`) and ``diagnostics.csv`` thinned to every
+  :data:`DIAGNOSTICS_STRIDE` steps.
+
+:func:`export_archive` writes it after a reproduction; :func:`import_archive` lays it into an
+empty work directory before one, so that ``ltlcert reproduce --report-only`` on a fresh clone
+rebuilds the committed report from it, and evaluation jobs can re-run from the committed
+policies (``ltlcert.rl.train.load_agent`` reads a policy directory). Both skip what is already
+in place, and copy only from archive to work or back, never elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Container, Sequence
+
+from ltlcert.outputs import atomic_file, atomic_write_text
+from ltlcert.reproduce.jobs import Job
+from ltlcert.reproduce.runner import job_dir
+
+__all__ = ["export_archive", "import_archive", "DIAGNOSTICS_STRIDE", "ARCHIVE_NAME"]
+
+ARCHIVE_NAME = "archive"
+#: Steps between two committed rows of diagnostics.csv (the run directory has every 1,000).
+DIAGNOSTICS_STRIDE = 10_000
+_JOB_FILES = ("result.json", "done.json")
+_RUN_FILES = ("config.json", "policy.npz", "progress.csv", "learning.csv", "diagnostics.csv")
+
+
+def _copy_if_changed(src: Path, dst: Path) -> bool:
+    data = src.read_bytes()
+    if dst.exists() and dst.read_bytes() == data:
+        return False
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_file(dst) as tmp:
+        tmp.write_bytes(data)
+    return True
+
+
+def export_archive(jobs: Sequence[Job], work: Path, archive: Path,
+                   done: Container[str]) -> list[Path]:
+    """Copy the finished jobs (ids in ``done``) of ``work`` into ``archive``, with the
+    committable files of their training runs; returns the paths written."""
+    work, archive = Path(work), Path(archive)
+    written: list[Path] = []
+    for j in jobs:
+        if j.id not in done:
+            continue
+        for name in _JOB_FILES:
+            dst = job_dir(archive, j.id) / name
+            if _copy_if_changed(job_dir(work, j.id) / name, dst):
+                written.append(dst)
+        if j.kind == "train":
+            written += _export_run(work / "runs" / j.params["run"],
+                                   archive / "runs" / j.params["run"], j)
+    return written
+
+
+def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
+    from ltlcert.config import build_task
+    from ltlcert.reproduce.tasks import config_of
+    from ltlcert.rl.curves import LEARNING_FIELDS, q0_reward_bins, read_csv_rows
+    from ltlcert.rl.policy import export_policy
+    from ltlcert.rl.train import load_agent
+
+    if not (src / "checkpoint.pt").exists():      # imported from the archive: nothing new
+        return []
+    meta = json.loads((src / "config.json").read_text())
+    if (dst / "policy.npz").exists() and (dst / "config.json").exists() and \
+            json.loads((dst / "config.json").read_text()) == meta:
+        return []
+    steps, seed = int(meta["steps"]), int(meta["seed"])
+    q0 = build_task(config_of(job.params["config"])).ldba.initial
+    curves = read_csv_rows(src / "curves.csv")
+    lines = [",".join(LEARNING_FIELDS)]
+    for k in range(int(meta["n_seeds"])):
+        b = q0_reward_bins(curves, k, q0, steps)
+        for end, n, v in zip(b["bin_end"], b["episodes"], b["normalized_reward"]):
+            lines.append(f"{k},{seed + k},{end},{n},{'' if v is None else repr(v)}")
+    dst.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(dst / "learning.csv", "\n".join(lines) + "\n")
+    shutil.copyfile(src / "progress.csv", dst / "progress.csv")
+    diag = (src / "diagnostics.csv").read_text().splitlines()
+    keep = [diag[0]] + [r for r in diag[1:] if int(r.split(",", 1)[0]) % DIAGNOSTICS_STRIDE == 0]
+    atomic_write_text(dst / "diagnostics.csv", "\n".join(keep) + "\n")
+    agent, meta = load_agent(src)
+    export_policy(agent, meta, dst)      # last: its config.json says the export is complete
+    return [dst / name for name in _RUN_FILES]
+
+
+def import_archive(archive: Path, work: Path) -> int:
+    """Lay the archive's jobs and runs into ``work`` where ``work`` has none of its own;
+    returns the number of jobs imported."""
+    archive, work = Path(archive), Path(work)
+    if not (archive / "jobs").is_dir():
+        return 0
+    n = 0
+    for marker in sorted((archive / "jobs").rglob("done.json")):
+        rel = marker.parent.relative_to(archive / "jobs")
+        target = work / "jobs" / rel
+        if (target / "done.json").exists():
+            continue
+        for name in _JOB_FILES:
+            _copy_if_changed(marker.parent / name, target / name)
+        n += 1
+    for run in sorted(p for p in (archive / "runs").glob("*") if p.is_dir()):
+        target = work / "runs" / run.name
+        if not (target / "config.json").exists():
+            for f in run.iterdir():
+                _copy_if_changed(f, target / f.name)
+    return n

@@ -1,0 +1,91 @@
+"""Trained policies as small, committable files: the networks a result was computed from.
+
+A training run's ``checkpoint.pt`` holds everything needed to resume (replay buffer, Adam
+moments, RNG states): hundreds of megabytes. What a reader needs to re-check an evaluation is
+only the final online actor π^θ and critic Q^ω of every member — the critic too, because the
+closed loop chooses ε-jumps with it (DESIGN.md §3). :func:`export_policy` writes them as
+
+* ``policy.npz`` — ``actor_w{l}``/``actor_b{l}`` and ``critic_w{l}``/``critic_b{l}``: layer l's
+  weights (S, in, out) and biases (S, 1, out) of the S members, float32, exactly the values of
+  the checkpoint (plain numpy arrays: no pickle, nothing executes when they are loaded);
+* ``config.json`` — the run's own ``config.json`` (experiment, DDPG values, method, seeds,
+  versions, commit).
+
+:func:`load_policy` rebuilds a :class:`~ltlcert.rl.ddpg.DDPG` whose actor and critic compute
+bit for bit what the checkpoint's do (targets = online networks, Adam moments zero: it is for
+evaluation, not for resuming). ``ltlcert.rl.train.load_agent`` accepts such a directory
+wherever it accepts a run directory.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ltlcert.errors import ConfigError
+from ltlcert.outputs import atomic_file, atomic_write_text
+from ltlcert.rl.ddpg import DDPG, DDPGConfig
+
+__all__ = ["export_policy", "load_policy", "POLICY_FILE"]
+
+POLICY_FILE = "policy.npz"
+_NETS = ("actor", "critic")
+
+
+def export_policy(agent: DDPG, meta: dict[str, Any], out_dir: str | os.PathLike) -> Path:
+    """Write ``policy.npz`` and ``config.json`` (``meta``: the run's config.json contents)
+    into ``out_dir``; returns the directory."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    arrays = {}
+    for name in _NETS:
+        net = getattr(agent, name)
+        for layer, (w, b) in enumerate(zip(net.weights, net.biases)):
+            arrays[f"{name}_w{layer}"] = w.detach().numpy().copy()
+            arrays[f"{name}_b{layer}"] = b.detach().numpy().copy()
+    with atomic_file(out / POLICY_FILE) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+    atomic_write_text(out / "config.json", json.dumps(meta, indent=2) + "\n")
+    return out
+
+
+def load_policy(policy_dir: str | os.PathLike, meta: dict[str, Any]) -> DDPG:
+    """The agent of ``policy_dir/policy.npz`` under the run's ``meta`` (its config.json).
+
+    Raises ConfigError naming the file when it is unreadable or does not fit the config."""
+    path = Path(policy_dir) / POLICY_FILE
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
+        raise ConfigError(f"{path}: not a readable policy file ({type(e).__name__}: {e})"
+                          ) from e
+    try:
+        dcfg = DDPGConfig.from_dict(meta["ddpg"])
+    except ConfigError as e:
+        raise ConfigError(f"{Path(policy_dir)}/config.json: {e}") from e
+    try:
+        obs_dim = int(arrays["actor_w0"].shape[1])
+        agent = DDPG(obs_dim, int(arrays[f"actor_w{len(dcfg.hidden)}"].shape[2]), dcfg,
+                     n_members=int(meta["n_seeds"]), seed=int(meta["seed"]))
+        with torch.no_grad():
+            for name in _NETS:
+                net = getattr(agent, name)
+                for layer, (w, b) in enumerate(zip(net.weights, net.biases)):
+                    for dst, key in ((w, f"{name}_w{layer}"), (b, f"{name}_b{layer}")):
+                        src = torch.from_numpy(np.asarray(arrays[key], dtype=np.float32))
+                        if tuple(src.shape) != tuple(dst.shape):
+                            raise ValueError(f"{key} has shape {tuple(src.shape)}, the "
+                                             f"config needs {tuple(dst.shape)}")
+                        dst.copy_(src)
+            torch._foreach_copy_(agent._target, agent._online)
+    except (KeyError, IndexError, TypeError, ValueError) as e:
+        raise ConfigError(f"{path} does not fit its config.json ({e})") from e
+    return agent

@@ -1,0 +1,96 @@
+"""The committed evidence: a report regenerated from the archive alone is the same file, and a
+committed policy re-evaluates to its committed record (issue: "A reproduction anyone can
+regenerate, check and trust")."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from ltlcert.cli import main
+from ltlcert.rl.train import load_agent
+
+PLAN = ["--configs", "example1", "--seeds", "2", "--batch-seeds", "2", "--steps", "300",
+        "--n-eval", "5", "--n-large", "7", "--horizon", "30", "--grid", "6x6x4",
+        "--set", "hidden=[8,8]", "--set", "learning_starts=100", "--set", "batch_size=16",
+        "--no-audit", "--no-crossval", "--jobs", "1"]
+
+
+@pytest.fixture(scope="module")
+def reproduction(tmp_path_factory):
+    root = tmp_path_factory.mktemp("repro")
+    assert main(["reproduce", *PLAN, "--out", str(root / "out"),
+                 "--work", str(root / "work")]) == 0
+    return root
+
+
+def test_report_only_from_the_archive_alone_is_byte_identical(reproduction, tmp_path):
+    fresh = tmp_path / "clone"
+    shutil.copytree(reproduction / "out", fresh)     # what a clone has: out/ with archive/
+    for name in ("tables.md", "summary.json"):
+        (fresh / name).unlink()
+    assert main(["reproduce", *PLAN, "--report-only", "--out", str(fresh),
+                 "--work", str(tmp_path / "empty-work")]) == 0
+    for name in ("tables.md", "summary.json"):
+        assert (fresh / name).read_bytes() == (reproduction / "out" / name).read_bytes(), name
+    # Nothing was trained or evaluated again: every job came from the archive.
+    run = json.loads((fresh / "run.json").read_text())
+    assert run["jobs"]["blocked"] == [] and run["jobs"]["ran"] == 0
+
+
+def test_archive_holds_policies_records_and_curves(reproduction):
+    archive = reproduction / "out" / "archive"
+    runs = sorted((archive / "runs").iterdir())
+    assert len(runs) == 2                             # fixed and uniform, 2 seeds each
+    for run in runs:
+        assert {p.name for p in run.iterdir()} == {"config.json", "policy.npz", "progress.csv",
+                                                   "learning.csv", "diagnostics.csv"}
+        assert not (run / "checkpoint.pt").exists()
+    rec = json.loads((archive / "jobs/evaluate/example1/uniform/s1/result.json").read_text())
+    assert set(rec["eval"]) == {"success", "first_accept", "trapped", "final_q"}
+    assert len(rec["tight"]["success"]) == 7
+    train = json.loads((archive / "jobs/train/example1/uniform/s0-1/result.json").read_text())
+    for key in ("git_commit", "git_dirty", "cpu", "versions", "wall_s", "cpu_s"):
+        assert key in train, key
+
+
+def test_committed_policy_computes_what_the_checkpoint_computes(reproduction):
+    work_run = next((reproduction / "work" / "runs").glob("example1-uniform-*"))
+    policy = reproduction / "out" / "archive" / "runs" / work_run.name
+    full, _ = load_agent(work_run)
+    small, meta = load_agent(policy / "policy.npz")
+    assert meta["n_seeds"] == 2 and small.n_members == 2
+    obs = np.random.default_rng(0).normal(size=(2, 50, full.obs_dim)).astype(np.float32)
+    import torch
+
+    x = torch.from_numpy(obs)
+    assert torch.equal(full.act(x), small.act(x))
+    assert torch.equal(full.value(x), small.value(x))
+
+
+@pytest.mark.parametrize("set_name, n, seed_offset", [("eval", 5, 0), ("tight", 7, 1)])
+def test_evaluate_of_a_committed_policy_reproduces_its_record(reproduction, capsys, set_name,
+                                                              n, seed_offset):
+    archive = reproduction / "out" / "archive"
+    policy = next((archive / "runs").glob("example1-uniform-*"))
+    before = sorted(p.name for p in policy.iterdir())
+    capsys.readouterr()
+    assert main(["evaluate", str(policy), "--initial-states", str(n), "--horizon", "30",
+                 "--state-seed", str(0 + seed_offset), "--records", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert sorted(p.name for p in policy.iterdir()) == before      # nothing written into it
+    for k, rec in enumerate(out["records"]):
+        job = json.loads((archive / f"jobs/evaluate/example1/uniform/s{k}/result.json"
+                          ).read_text())
+        assert rec["seed"] == k
+        assert {key: rec[key] for key in job[set_name]} == job[set_name]
+
+
+def test_a_damaged_policy_file_is_a_clear_error(reproduction, tmp_path, capsys):
+    policy = next((reproduction / "out" / "archive" / "runs").glob("example1-fixed-*"))
+    bad = tmp_path / "bad"
+    shutil.copytree(policy, bad)
+    (bad / "policy.npz").write_bytes(b"not a zip file")
+    assert main(["evaluate", str(bad)]) == 2
+    assert "policy.npz: not a readable policy file" in capsys.readouterr().err
