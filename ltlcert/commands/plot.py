@@ -2,11 +2,13 @@
 
     ltlcert plot RUN_DIR [RUN_DIR ...] [--out DIR] [--bins N]
 
-Writes ``trajectories.png`` (closed-loop traces of every run's first seed from the config's
-evaluation.starts — the paper's figure start points — over the workspace, regions named, start
-marked) and ``curves.png`` (normalised reward against training steps, mean ± std across
-seeds) into --out (default: the first RUN_DIR). Several runs of the same experiment (e.g.
-``fixed`` and ``uniform``) are overlaid, as in Figs. 2–5.
+Writes trajectories.png (closed-loop traces of every run's first seed from the config's
+evaluation.starts - the paper's figure start points - over the workspace, regions named, start
+marked), curves.png (normalised reward against training steps, mean ± std across seeds) and,
+when every run has a diagnostics.csv, diagnostics.png (critic and actor loss, mean Q,
+gradient norms and exploration noise of every seed against steps) into --out (default: the
+first RUN_DIR). Several runs of the same experiment (e.g. fixed and uniform) are overlaid, as
+in Figs. 2-5.
 """
 
 from __future__ import annotations
@@ -37,13 +39,14 @@ def _run(args) -> int:
     from ltlcert.outputs import output_dir
     from ltlcert.envs import initial_states
     from ltlcert.rl.evaluate import rollout
-    from ltlcert.rl.plot import plot_curves, plot_trajectories
+    from ltlcert.rl.curves import read_csv_rows
+    from ltlcert.rl.plot import plot_curves, plot_diagnostics, plot_trajectories
     from ltlcert.rl.train import load_agent
 
     if args.bins < 1:
         raise ConfigError(f"--bins must be ≥ 1, got {args.bins}")
     out = output_dir(args.out or args.run_dirs[0], "--out")
-    traces, curves, task, cfg = {}, {}, None, None
+    traces, curves, diag, task, cfg = {}, {}, {}, None, None
     for run in args.run_dirs:
         agent, meta = load_agent(run)
         cfg = config_from_dict(meta["experiment"])
@@ -53,10 +56,15 @@ def _run(args) -> int:
         r = rollout(agent, task, starts, cfg.evaluation.horizon)
         traces[label] = r["states"][0]
         curves[label] = _read_curves(Path(run) / "curves.csv")
+        diag[label] = Path(run) / "diagnostics.csv"
     t = plot_trajectories(task.workspace, traces, out / "trajectories.png",
                           title=f"{cfg.name}: {cfg.task.formula}")
     c = plot_curves(curves, out / "curves.png", n_bins=args.bins, title=cfg.name)
-    print(f"wrote {t} and {c}")
+    written = [t, c]
+    if all(p.exists() for p in diag.values()):
+        written.append(plot_diagnostics({k: read_csv_rows(p) for k, p in diag.items()},
+                                        out / "diagnostics.png", title=cfg.name))
+    print("wrote " + ", ".join(map(str, written)))
     return 0
 
 

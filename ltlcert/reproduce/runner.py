@@ -23,7 +23,7 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from ltlcert.errors import ConfigError
 from ltlcert.outputs import atomic_write_json
@@ -187,6 +187,57 @@ def make_backend(name: str, n_jobs: int, address: str | None = None):
 
 
 # -- scheduling -------------------------------------------------------------------------------
+def _work_units(job: Job) -> float:
+    """What a job's duration scales with: env steps × seeds for training, 1 otherwise."""
+    if job.kind == "train":
+        return float(job.params.get("steps", 1)) * float(job.params.get("n_seeds", 1))
+    return 1.0
+
+
+class _Eta:
+    """Jobs done / total and the time left, from the seconds per work unit of the jobs of
+    each kind that have finished (their done-markers' wall time, and this run's)."""
+
+    def __init__(self, work: Path, order: Sequence[Job], finished: set[str], n_jobs: int):
+        self.total, self.finished, self.n_jobs = len(order), finished, n_jobs
+        self.rate: dict[str, list[float]] = {}
+        for j in order:
+            if j.id in finished:
+                try:
+                    wall = json.loads((job_dir(work, j.id) / "done.json").read_text())["wall_s"]
+                except (OSError, ValueError, KeyError, TypeError):
+                    continue
+                self.learn(j, float(wall))
+
+    def learn(self, job: Job, seconds: float) -> None:
+        if seconds > 0:
+            self.rate.setdefault(job.kind, []).append(seconds / _work_units(job))
+
+    def _seconds(self, job: Job) -> float | None:
+        r = self.rate.get(job.kind)
+        return None if not r else sum(r) / len(r) * _work_units(job)
+
+    def line(self, todo: Sequence[Job], running, started: Mapping[str, float]) -> str:
+        now, left, unknown = time.perf_counter(), 0.0, 0
+        for j in [*todo, *running]:
+            s = self._seconds(j)
+            if s is None:
+                unknown += 1
+            else:
+                left += max(s - (now - started[j.id]), 0.0) if j.id in started else s
+        text = f"{len(self.finished)}/{self.total} done"
+        if left or not unknown:
+            text += f", ~{_duration(left / self.n_jobs)} left"
+            if unknown:
+                text += f" + {unknown} job(s) of a kind not timed yet"
+        return text
+
+
+def _duration(seconds: float) -> str:
+    m = int(round(seconds / 60))
+    return f"{m // 60}h{m % 60:02d}m" if m >= 60 else f"{max(m, 0)} min"
+
+
 @dataclass
 class RunReport:
     """Which jobs ran now, were already done, failed (id → message) or could not run;
@@ -223,7 +274,9 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
         return rep
     be = make_backend(backend, n_jobs, address)
     running: dict[Any, Job] = {}
+    started: dict[str, float] = {}
     budget = len(todo) if limit is None else int(limit)
+    eta = _Eta(work, order, finished, be.n_jobs)
     try:
         while todo or running:
             failed_ids = set(rep.failed) | set(rep.blocked)
@@ -236,7 +289,8 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
                 j = ready.pop(0)
                 todo.remove(j)
                 budget -= 1
-                log(f"start  {j.id}")
+                log(f"start  {j.id}  ({eta.line(todo, running.values(), started)})")
+                started[j.id] = time.perf_counter()
                 running[be.submit(j.id, j.kind, dict(j.params), j.key, str(work))] = j
             if not running:
                 break
@@ -246,7 +300,8 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
                 if status == "ok":
                     finished.add(j.id)
                     rep.ran.append(j.id)
-                    log(f"done   {j.id}")
+                    eta.learn(j, time.perf_counter() - started[j.id])
+                    log(f"done   {j.id}  ({eta.line(todo, running.values(), started)})")
                 else:
                     rep.failed[j.id] = f"{type(value).__name__}: {value}"
                     log(f"FAILED {j.id}: {rep.failed[j.id]}")

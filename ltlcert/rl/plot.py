@@ -18,7 +18,8 @@ import numpy as np
 
 from ltlcert.outputs import atomic_file
 
-__all__ = ["plot_trajectories", "plot_curves", "binned_curve", "save_png"]
+__all__ = ["plot_trajectories", "plot_curves", "plot_diagnostics", "binned_curve",
+           "save_png"]
 
 _COLOURS = ("black", "red", "tab:blue", "tab:green", "tab:orange", "tab:purple")
 
@@ -134,6 +135,46 @@ def plot_curves(curves: Mapping[str, Sequence[Mapping[str, float]]], path: str |
     ax.legend()
     if title:
         ax.set_title(title)
+    out = save_png(fig, path)
+    plt.close(fig)
+    return out
+
+
+#: Panels of :func:`plot_diagnostics`: (column of diagnostics.csv, axis label, log scale).
+_DIAGNOSTIC_PANELS = (("critic_loss", "critic loss (mean squared TD error)", True),
+                      ("actor_loss", "actor loss (−mean Q(s, π(s)))", False),
+                      ("q", "mean Q(s, a) of the minibatch", False),
+                      ("critic_grad_norm", "critic gradient norm", True),
+                      ("actor_grad_norm", "actor gradient norm", True),
+                      ("noise_rms", "exploration noise (RMS)", False))
+
+
+def plot_diagnostics(diagnostics: Mapping[str, Sequence[Mapping[str, str]]],
+                     path: str | os.PathLike, title: str = "") -> Path:
+    """The training statistics of ``diagnostics.csv`` against steps: one line per label and
+    member (seed), one panel per statistic — what a failed seed is diagnosed from (a critic
+    loss that explodes, Q-values that drift, a gradient that vanishes)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5))
+    colours = ("tab:blue", "red", "black", "tab:green")
+    for i, (label, rows) in enumerate(diagnostics.items()):
+        members = sorted({int(r["member"]) for r in rows})
+        for k in members:
+            mine = [r for r in rows if int(r["member"]) == k]
+            x = np.array([float(r["step"]) for r in mine])
+            for ax, (col, _, _) in zip(axes.flat, _DIAGNOSTIC_PANELS):
+                ax.plot(x, [float(r[col]) for r in mine], color=colours[i % len(colours)],
+                        lw=0.8, alpha=0.8,
+                        label=f"{label}, seed {mine[0]['seed']}" if mine else None)
+    for ax, (_, name, log) in zip(axes.flat, _DIAGNOSTIC_PANELS):
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("training steps", fontsize=8)
+        if log:
+            ax.set_yscale("log")
+    axes.flat[0].legend(fontsize=6)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
     out = save_png(fig, path)
     plt.close(fig)
     return out

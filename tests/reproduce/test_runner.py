@@ -8,7 +8,7 @@ import pytest
 from ltlcert.config import load_config
 from ltlcert.reproduce.jobs import Job, Plan, build_jobs
 from ltlcert.reproduce.pipeline import reproduce
-from ltlcert.reproduce.runner import is_done, job_dir, load_result, run_jobs
+from ltlcert.reproduce.runner import _atomic_json, is_done, job_dir, load_result, run_jobs
 from ltlcert.reproduce.tasks import satisfiable_mask
 
 TINY = dict(configs=("example1",), seeds=1, steps=300, n_eval=4, n_tight=6, horizon=30,
@@ -90,3 +90,18 @@ def test_audit_job_records_the_certify_audit(tmp_path):
     assert a["grid"] == [6, 6, 4] and 0.0 <= a["satisfiable_cells_fraction"] <= 1.0
     assert set(a["fail_initial"]) == {"50.0@0.99"}
     assert (tmp_path / "audit" / "example1" / "audit_example1.json").exists()
+
+
+def test_progress_line_counts_jobs_and_estimates_the_time_left(tmp_path):
+    from ltlcert.reproduce.runner import _Eta
+
+    train = [Job(f"train/c/m/s{i}", "train", {"steps": 1000 * (i + 1), "n_seeds": 1})
+             for i in range(3)]
+    other = Job("evaluate/c/m/s0", "evaluate", {})
+    _atomic_json(job_dir(tmp_path, train[0].id) / "done.json", {"key": "k", "wall_s": 60.0})
+    eta = _Eta(tmp_path, [*train, other], {train[0].id}, n_jobs=2)
+    # 60 s per 1000 steps: 120 s + 180 s left over 2 workers = 2.5 min; evaluate not timed.
+    assert eta.line(train[1:] + [other], [], {}) == \
+        "1/4 done, ~2 min left + 1 job(s) of a kind not timed yet"
+    eta.learn(other, 600.0)
+    assert eta.line(train[1:] + [other], [], {}) == "1/4 done, ~8 min left"

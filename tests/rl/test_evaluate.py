@@ -116,6 +116,10 @@ def test_cli_smoke_train_evaluate_plot(tmp_path, capsys):
     assert main(["plot", str(run)]) == 0
     assert (run / "trajectories.png").stat().st_size > 1000
     assert (run / "curves.png").read_bytes()[:4] == b"\x89PNG"
+    assert (run / "diagnostics.png").stat().st_size > 1000     # losses, Q, gradients, noise
+    diag = (run / "diagnostics.csv").read_text().splitlines()
+    # Every 1000 steps from the first update (learning_starts = 500): steps 1000 and 2000.
+    assert [r.split(",")[0] for r in diag[1:]] == ["1000", "2000"]
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):
