@@ -18,6 +18,7 @@ __all__ = [
     "AutomatonError",
     "EnvError",
     "TrainingError",
+    "ArchiveMismatchError",
 ]
 
 
@@ -98,3 +99,8 @@ class EnvError(LtlcertError, ValueError):
 class TrainingError(LtlcertError, RuntimeError):
     """Training cannot go on: a policy produced NaN/inf actions, or a run directory holds a
     checkpoint of a different configuration."""
+
+
+class ArchiveMismatchError(LtlcertError, RuntimeError):
+    """A committed result does not reproduce: simulating a committed policy again gives
+    another outcome than its committed record."""

@@ -23,7 +23,7 @@ from ltlcert.reproduce.report import finished_evaluations
 from ltlcert.reproduce.runner import load_result
 from ltlcert.rl.plot import save_png
 
-__all__ = ["write_figures"]
+__all__ = ["write_figures", "draw_trajectories"]
 
 COLOURS = {"fixed": "tab:orange", "uniform": "tab:blue"}
 
@@ -67,6 +67,37 @@ def _reward_curve(learning: list[dict[str, Any]]):
     return (x[keep], y[:, keep]) if keep.any() else (None, None)
 
 
+def draw_trajectories(configs: Mapping[str, Mapping[str, Any]],
+                      traces: Mapping[tuple[str, str], Sequence[Mapping[str, Any]]],
+                      path: Path, suffix: str = "") -> Path:
+    """Figure 1: a row per config (``configs``: stem → config data), a column per method, the
+    traces (dicts with ``xy`` (T, 2) and ``success``) of ``traces[stem, method]`` over the
+    regions, the paper's start points starred."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(configs), 2, figsize=(8, 4 * len(configs)), squeeze=False)
+    for r, (stem, cfg) in enumerate(configs.items()):
+        for c, method in enumerate(METHODS):
+            ax = axes[r, c]
+            _draw_regions(ax, cfg)
+            for tr in traces.get((stem, method), []):
+                xy = np.asarray(tr["xy"])
+                ax.plot(xy[:, 0], xy[:, 1], color=COLOURS[method], alpha=0.8, lw=1,
+                        ls="-" if tr["success"] else ":")
+            for s in cfg["evaluation"]["starts"]:
+                ax.plot(s[0], s[1], "k*", ms=10)
+            ax.set_title(f"{stem} — {method}", fontsize=9)
+    fig.suptitle("Trajectories from the paper's start points (dotted: not satisfied)"
+                 + suffix, fontsize=10)
+    fig.tight_layout()
+    save_png(fig, path, dpi=80, bbox_inches=None)
+    plt.close(fig)
+    return Path(path)
+
+
 def _stem_config(jobs: Sequence[Job], stem: str) -> Mapping[str, Any]:
     return next(j.params["config"] for j in jobs if j.id == f"satisfiable/{stem}")
 
@@ -85,26 +116,11 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
     paths = []
     suffix = "\n" + "\n".join(textwrap.wrap(label, 70)) if label else ""
 
-    fig, axes = plt.subplots(len(stems), 2, figsize=(8, 4 * len(stems)), squeeze=False)
-    for r, stem in enumerate(stems):
-        cfg = _stem_config(jobs, stem)
-        for c, method in enumerate(METHODS):
-            ax = axes[r, c]
-            _draw_regions(ax, cfg)
-            for res in _evals(finished, work, stem, method):
-                for tr in res.get("trajectories", []):
-                    xy = np.asarray(tr["xy"])
-                    ax.plot(xy[:, 0], xy[:, 1], color=COLOURS[method], alpha=0.8, lw=1,
-                            ls="-" if tr["success"] else ":")
-            for s in cfg["evaluation"]["starts"]:
-                ax.plot(s[0], s[1], "k*", ms=10)
-            ax.set_title(f"{stem} — {method}", fontsize=9)
-    fig.suptitle("Trajectories from the paper's start points (dotted: not satisfied)"
-                 + suffix, fontsize=10)
-    fig.tight_layout()
-    paths.append(out / "figure1_trajectories.png")
-    save_png(fig, paths[-1], dpi=80, bbox_inches=None)
-    plt.close(fig)
+    traces = {(stem, method): [tr for res in _evals(finished, work, stem, method)
+                               for tr in res.get("trajectories", [])]
+              for stem in stems for method in METHODS}
+    paths.append(draw_trajectories({stem: _stem_config(jobs, stem) for stem in stems}, traces,
+                                   out / "figure1_trajectories.png", suffix))
 
     fig, axes = plt.subplots(2, len(stems), figsize=(max(4.5 * len(stems), 8), 7.5),
                              squeeze=False)

@@ -61,23 +61,22 @@ def _evaluate(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     cfg = config_of(p["config"])
     task = build_task(cfg)
     agent, meta = load_agent(work / "runs" / p["run"])
-    out: dict[str, Any] = {"trained_steps": int(meta["steps"]),
-                           "episode_steps": int(meta["episode_steps"])}
     horizon = int(p["horizon"])
     # A batched run holds several seeds; this job evaluates member ``m`` (seed p["seed"]) alone.
     m = int(p.get("member", 0))
+    # What re-checking the record needs (ltlcert.reproduce.recheck): run, member, states, H.
+    out: dict[str, Any] = {"trained_steps": int(meta["steps"]),
+                           "episode_steps": int(meta["episode_steps"]), "run": p["run"],
+                           "member": m, "seed": int(p["seed"]), "horizon": horizon,
+                           "sets": {k: list(v) for k, v in p["sets"].items()}}
     agent, labels = agent.member(m), [int(p["seed"])]
     for name, states in evaluation_states(task.workspace, p["sets"]).items():
         r = evaluate(agent, task, states=states, horizon=horizon, seeds=labels)
         out[name] = r.records()[0]
     starts = np.asarray(p["starts"], dtype=np.float64).reshape(-1, 3)
     if len(starts):
-        r = evaluate(agent, task, states=starts, horizon=horizon, seeds=labels)
-        # A trace is drawn up to its first accepting edge (the formula is then satisfied).
-        out["trajectories"] = [
-            {"start": s.tolist(), "success": bool(ok), "first_accept": int(k),
-             "xy": np.round(r.states[0, i, :(k + 2 if k >= 0 else None), :2], 4).tolist()}
-            for i, (s, ok, k) in enumerate(zip(starts, r.success[0], r.first_accept[0]))]
+        out["trajectories"] = evaluate(agent, task, states=starts, horizon=horizon,
+                                       seeds=labels).traces()[0]
     out["learning"] = learning_record(work / "runs" / p["run"], m, task.ldba.initial,
                                       int(meta["steps"]))
     return out

@@ -92,6 +92,17 @@ class EvalResult:
                  "trapped": self.trapped[k].astype(int).tolist(),
                  "final_q": self.q[k, :, -1].tolist()} for k in range(len(self.success))]
 
+    def traces(self) -> list[list[dict[str, Any]]]:
+        """Per member, per initial state: start, success, first accepting step and the (x, y)
+        path rounded to 1e-4, up to one step after its first accepting edge (the formula is
+        then satisfied) — what the trajectory figures draw."""
+        return [[{"start": s.tolist(), "success": bool(ok), "first_accept": int(k),
+                  "xy": np.round(self.states[m, i, :(k + 2 if k >= 0 else None), :2],
+                                 4).tolist()}
+                 for i, (s, ok, k) in enumerate(zip(self.initial_states, self.success[m],
+                                                    self.first_accept[m]))]
+                for m in range(len(self.success))]
+
     @classmethod
     def stack(cls, parts: list["EvalResult"]) -> "EvalResult":
         """The results of single members (same states and horizon) as one result."""

@@ -94,3 +94,29 @@ def test_a_damaged_policy_file_is_a_clear_error(reproduction, tmp_path, capsys):
     (bad / "policy.npz").write_bytes(b"not a zip file")
     assert main(["evaluate", str(bad)]) == 2
     assert "policy.npz: not a readable policy file" in capsys.readouterr().err
+
+
+def test_demo_resimulates_the_committed_policies(reproduction, tmp_path, capsys):
+    archive = reproduction / "out" / "archive"
+    capsys.readouterr()
+    assert main(["demo", "--archive", str(archive), "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "4 committed seed(s) of 2 run(s) simulated again" in text
+    summary = json.loads((reproduction / "out" / "summary.json").read_text())["example1"]
+    for method, name in (("fixed", "standard (fixed q₀)"), ("uniform", "ours (uniform q_init)")):
+        rates = ", ".join(f"{100 * r:.1f}" for r in summary[method]["success_per_seed"])
+        assert f"| example1 | {name} | 2 | {rates} |" in text
+    assert (tmp_path / "figure1_trajectories.png").stat().st_size > 1000
+
+
+def test_a_record_that_does_not_reproduce_is_an_error(reproduction, tmp_path, capsys):
+    archive = tmp_path / "archive"
+    shutil.copytree(reproduction / "out" / "archive", archive)
+    path = archive / "jobs/evaluate/example1/fixed/s1/result.json"
+    rec = json.loads(path.read_text())
+    rec["eval"]["first_accept"][3] += 1 if rec["eval"]["first_accept"][3] >= 0 else 7
+    path.write_text(json.dumps(rec))
+    assert main(["demo", "--archive", str(archive), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "evaluate/example1/fixed/s1: the committed policy does not reproduce its record: " \
+           "eval state 3, first_accept" in err

@@ -1,0 +1,91 @@
+"""``ltlcert demo``: the committed policies at work, checked against their records.
+
+    ltlcert demo [--archive DIR] [--out DIR] [--configs CFG ...]
+
+Loads every committed policy of the reproduction's archive (experiments/results/archive),
+simulates each seed again from the 30 fixed initial states of its config, checks that every
+state's outcome equals the committed record (an error if not: the committed numbers would not
+be what the policies do), prints Table 1 from these simulations beside the paper's numbers,
+and draws Figure 1 (trajectories from the paper's start points) into --out
+(runs/demo/figure1_trajectories.png). `make demo` runs it before the quick pipeline.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register"]
+
+DEFAULT_ARCHIVE = Path("experiments/results/archive")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("demo", help="re-simulate the committed policies: Table 1 and "
+                                           "Figure 1, checked against the committed records",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--archive", default=None, metavar="DIR",
+                   help="archive of a reproduction (experiments/results/archive)")
+    p.add_argument("--out", default="runs/demo", metavar="DIR",
+                   help="where Figure 1 goes (runs/demo)")
+    p.add_argument("--configs", nargs="+", default=None, metavar="CFG",
+                   help="config stems to show (all in the archive)")
+    p.set_defaults(func=_run)
+
+
+def _archive(arg: str | None) -> Path:
+    if arg:
+        return Path(arg)
+    from ltlcert.reproduce.jobs import _repo_root
+
+    here = Path.cwd() / DEFAULT_ARCHIVE
+    return here if here.is_dir() else _repo_root() / DEFAULT_ARCHIVE
+
+
+def _run(args) -> int:
+    import numpy as np
+
+    from ltlcert.errors import ConfigError
+    from ltlcert.outputs import output_dir
+    from ltlcert.reproduce.figures import draw_trajectories
+    from ltlcert.reproduce.jobs import METHODS, PAPER_SUCCESS
+    from ltlcert.reproduce.recheck import recheck
+    from ltlcert.reproduce.report import METHOD_NAMES, format_table
+
+    archive = _archive(args.archive)
+    seeds = recheck(archive, "eval", args.configs)
+    if not seeds:
+        raise ConfigError(f"{archive}: no committed policy with an evaluation record")
+    print(f"{len(seeds)} committed seed(s) of {len({s.run for s in seeds})} run(s) simulated "
+          f"again from their initial states: every state's outcome equals its committed "
+          f"record.\n")
+    rows, configs, traces = [], {}, {}
+    for stem in dict.fromkeys(s.stem for s in seeds):
+        for method in METHODS:
+            mine = [s for s in seeds if s.stem == stem and s.method == method]
+            if not mine:
+                continue
+            rates = np.array([s.rate for s in mine])
+            sd = rates.std(ddof=1) if len(rates) > 1 else 0.0
+            paper = PAPER_SUCCESS.get(stem, {}).get(method)
+            rows.append([stem, METHOD_NAMES[method], len(mine),
+                         ", ".join(f"{100 * r:.1f}" for r in rates),
+                         f"{100 * rates.mean():.1f} ± {100 * sd:.1f}%",
+                         "–" if paper is None else f"{100 * paper:.1f}%"])
+            traces[stem, method] = [t for s in mine for t in s.traces]
+        configs[stem] = _config_data(archive, next(s.run for s in seeds if s.stem == stem))
+    print("Table 1 — success on the 30 fixed initial states, from the committed policies\n")
+    print(format_table(["config", "method", "seeds", "per seed (%)", "mean ± std",
+                        "paper"], rows))
+    out = output_dir(args.out, "--out")
+    path = draw_trajectories(configs, traces, out / "figure1_trajectories.png",
+                             "\n(committed policies, every seed)")
+    print(f"Figure 1: {path}")
+    return 0
+
+
+def _config_data(archive: Path, run: str) -> dict:
+    import json
+
+    return json.loads((archive / "runs" / run / "config.json").read_text())["experiment"]

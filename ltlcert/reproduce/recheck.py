@@ -1,0 +1,109 @@
+"""Re-check a committed reproduction: simulate its committed policies again and compare.
+
+:func:`recheck` walks the evaluation records of an archive (:mod:`ltlcert.reproduce.archive`),
+loads each record's committed policy, evaluates that seed on the record's initial states with
+the record's horizon, and compares every state's outcome (success, first accepting step,
+trapped, final automaton state) with the committed one. A difference is an
+:class:`~ltlcert.errors.ArchiveMismatchError`: the committed numbers would not be what the
+committed policies do. ``make demo`` runs it on the 30 states of every config.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from ltlcert.errors import ArchiveMismatchError, ConfigError
+from ltlcert.reproduce.jobs import METHODS
+
+__all__ = ["RecheckedSeed", "recheck", "committed_records"]
+
+
+@dataclass
+class RecheckedSeed:
+    """One committed seed, simulated again: its rate on a set and its traces from the
+    paper's start points (for Figure 1)."""
+
+    stem: str
+    method: str
+    seed: int
+    run: str
+    successes: int
+    n: int
+    traces: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.n
+
+
+def committed_records(archive: Path, configs: Iterable[str] | None = None
+                      ) -> list[tuple[str, str, dict[str, Any]]]:
+    """(config stem, method, evaluation result) of every evaluation record in ``archive``
+    that names its run (record version 2), sorted by config, method and seed."""
+    root = Path(archive) / "jobs" / "evaluate"
+    if not root.is_dir():
+        raise ConfigError(f"{archive}: no committed evaluation records (no jobs/evaluate/); "
+                          f"is this the archive of a reproduction?")
+    wanted = None if configs is None else set(configs)
+    out = []
+    for path in sorted(root.glob("*/*/s*/result.json")):
+        stem, method = path.parts[-4], path.parts[-3]
+        if method not in METHODS or (wanted is not None and stem not in wanted):
+            continue
+        res = json.loads(path.read_text())
+        if "run" in res:
+            out.append((stem, method, res))
+    out.sort(key=lambda t: (t[0], METHODS.index(t[1]), t[2]["seed"]))
+    return out
+
+
+def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] | None = None,
+            starts: bool = True) -> list[RecheckedSeed]:
+    """Simulate every committed seed of ``archive`` on its ``set_name`` states again and
+    compare with its record; returns the re-simulated seeds.
+
+    Raises ArchiveMismatchError naming the record and the first differing state."""
+    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.envs import initial_states
+    from ltlcert.rl.evaluate import evaluate
+    from ltlcert.rl.train import load_agent
+
+    archive = Path(archive)
+    agents: dict[str, Any] = {}
+    out = []
+    for stem, method, res in committed_records(archive, configs):
+        if res["run"] not in agents:
+            agents[res["run"]] = load_agent(archive / "runs" / res["run"])
+        agent, meta = agents[res["run"]]
+        cfg = config_from_dict(meta["experiment"])
+        task = build_task(cfg)
+        n, seed = res["sets"][set_name]
+        member = agent.member(int(res["member"]))
+        r = evaluate(member, task, states=initial_states(task.workspace, int(n), int(seed)),
+                     horizon=int(res["horizon"]), seeds=[res["seed"]])
+        _compare(r.records()[0], res[set_name], f"{stem}/{method}/s{res['seed']}", set_name)
+        traces = []
+        if starts and cfg.evaluation.starts:
+            traces = evaluate(member, task, states=np.asarray(cfg.evaluation.starts, float),
+                              horizon=int(res["horizon"])).traces()[0]
+        out.append(RecheckedSeed(stem, method, int(res["seed"]), res["run"],
+                                 int(r.success.sum()), int(r.success.size), traces))
+    return out
+
+
+def _compare(new: dict[str, list[int]], old: dict[str, list[int]], where: str,
+             set_name: str) -> None:
+    for key, committed in old.items():
+        again = new[key]
+        if again != committed:
+            i = next(i for i, (a, b) in enumerate(zip(again, committed)) if a != b) \
+                if len(again) == len(committed) else 0
+            raise ArchiveMismatchError(
+                f"evaluate/{where}: the committed policy does not reproduce its record: "
+                f"{set_name} state {i}, {key} = {again[i] if again else None} now, "
+                f"{committed[i] if committed else None} committed")
