@@ -8,9 +8,12 @@ evaluated on) and on a grid of start positions (θ = 0, q₀) for the maps:
   abstraction = γ_DDPG ** hold, since one abstract step is ``hold`` Δt steps);
 * the abstraction's π* run on the continuous car as a controller: at every Δt the action of
   the product state (cell containing the car, q, V) — same success criterion;
-* the critic Q(s, π(s)) against the exact shaped value v*(cell, q₀): Spearman rank
-  correlation (the two are not the same quantity — the abstraction's reward is paid per
-  abstract step — so only their ordering is compared).
+* the critic Q(s, π(s)) against the exact optimum v*(cell, q₀) of the objective DDPG was
+  trained on (``ltlcert.certify.episodes``: R_p with the episode's termination on a
+  completed acceptance round and ``on_regress``'s penalty and termination), and against the
+  infinite-run optimum of R_p (the theorem's): Spearman rank correlations (the two are not the
+  same quantity — the abstraction's reward is paid per abstract step — so only their
+  ordering is compared).
 
 The DDPG numbers (success, agreement, critic ranking) are per policy: ``sets[name]["members"]``
 holds one row per seed of a batched run. The figure shows the first seed.
@@ -84,6 +87,7 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
 
     from ltlcert.abstraction.grid import Grid
     from ltlcert.certify.audit import _pmax_values, write_json
+    from ltlcert.certify.episodes import episodic_objective
     from ltlcert.certify.exact import optimal_policy, satisfaction
     from ltlcert.certify.paper import AUDIT_HOLD, config_instance
     from ltlcert.certify.reward import shaped_reward
@@ -111,6 +115,13 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
                        r_d=task.r_d, trap_semantics="terminate")
     opt = optimal_policy(inst.prod, sr.reward, gamma)
     p_star = satisfaction(inst.prod, opt.policy, sr.progress)
+    # The critic estimates the objective it was trained on: episodes that end on a completed
+    # acceptance round and on_regress's penalty (ltlcert.certify.episodes), not R_p on
+    # infinite runs. π* (the controller, P_π*) stays the infinite-run optimum of the theorem.
+    trained = episodic_objective(inst.prod, inst.annotated, sr.reward,
+                                 end_on_acceptance=cfg.episode.end_on_acceptance,
+                                 on_regress=cfg.episode.on_regress, r_d=task.r_d)
+    trained_values = optimal_policy(trained.mdp, trained.reward, gamma).values[:-1]
     pmax = _pmax_values(inst.prod)
     b = task.workspace.bounds
     gx, gy = np.meshgrid(np.linspace(b.xmin, b.xmax, map_size + 2)[1:-1],
@@ -131,7 +142,7 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
                               np.ones((len(states), task.ldba.n_acc))], 1).astype(np.float32)
         critic = agent.value(torch.from_numpy(obs)[None].expand(agent.n_members, -1, -1)
                              ).numpy()                                              # (S, n)
-        exact = opt.values[x0]
+        exact, infinite = trained_values[x0], opt.values[x0]
         shared = {"n": len(states), "abstraction_pmax_mean": float(pmax[x0].mean()),
                   "abstraction_p_star_mean": float(p_star[x0].mean()),
                   "abstraction_controller_success": float(ctrl.mean())}
@@ -141,7 +152,8 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
             {"seed": seed, "ddpg_success": float(ok.mean()),
              "agreement_ddpg_vs_controller": float((ok == ctrl).mean()),
              "agreement_ddpg_vs_pstar": float((ok == (p_star[x0] > 0.5)).mean()),
-             "critic_vs_exact_spearman": _spearman(q, exact)}
+             "critic_vs_exact_spearman": _spearman(q, exact),
+             "critic_vs_infinite_run_spearman": _spearman(q, infinite)}
             for seed, ok, q in zip(seeds, success, critic)]}
         maps[name] = (success[0], pmax[x0], p_star[x0], ctrl, critic[0], exact)
     out["figure"] = str(_figure(maps["map"], map_size, task, dest / "crossval.png", out))

@@ -243,9 +243,10 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
             "bounds": data["workspace"]["bounds"], "horizon": horizon,
             "map_size": plan.crossval_map,
             # Bumped when the result's shape or meaning changes (2: a row per seed of a
-            # batched run; 3: Spearman with average ranks for ties), so that finished jobs
-            # of the old kind are redone rather than misread.
-            "result_version": 3}, (tid,)))
+            # batched run; 3: Spearman with average ranks for ties; 4: the critic against
+            # the trained, episodic objective), so that finished jobs of the old kind are
+            # redone rather than misread.
+            "result_version": 4}, (tid,)))
     return jobs
 
 

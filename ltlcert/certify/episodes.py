@@ -1,0 +1,103 @@
+"""The objective DDPG was trained on, modelled on the finite product.
+
+:func:`~ltlcert.certify.reward.shaped_reward` with ``trap_semantics="terminate"`` is R_p on
+infinite runs that end only in a trap: the paper's theorem. Training episodes differ
+(``ltlcert.envs.product_env``, DESIGN.md §3 and docs/deviations.md):
+
+* ``end_on_acceptance``: the step that completes an acceptance round (its edge clears every
+  bit still set in V) pays as usual and *terminates* (no bootstrap);
+* ``on_regress = "penalize"``: a regression edge (unmarked, not accepting, not into a trap, and
+  farther from every pending acceptance set in Algorithm 1's sweeps) pays r_d;
+  ``"trap"``: it pays r_d and terminates.
+
+:func:`episodic_objective` builds that objective: the product with one absorbing, zero-reward
+sink appended (state n, choice n_choices), every terminating choice redirected to it, and the
+reward with r_d on the penalised regression choices. Its discounted optimum is what the
+critic estimates (a time limit is a truncation and bootstraps, so it changes nothing here).
+The cross-validation compares the critic with it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ltlcert.errors import ModelError
+from ltlcert.mdp.model import FiniteMDP
+from ltlcert.mdp.product import ProductMDP
+
+__all__ = ["EpisodicObjective", "episodic_objective", "regression_choices",
+           "round_choices"]
+
+REGRESS_MODES = ("ignore", "penalize", "trap")
+
+
+@dataclass(frozen=True, eq=False)
+class EpisodicObjective:
+    """The training objective: ``mdp`` (n + 1 states: the product's, then the sink),
+    ``reward`` (n_choices + 1,), and per product choice ``terminal`` (ends the episode) and
+    ``regress`` (a regression edge)."""
+
+    mdp: FiniteMDP
+    reward: np.ndarray
+    terminal: np.ndarray
+    regress: np.ndarray
+
+    @property
+    def sink(self) -> int:
+        return self.mdp.n_states - 1
+
+
+def round_choices(prod: ProductMDP) -> np.ndarray:
+    """(n_choices,) bool: letter choices whose edge completes an acceptance round (clears
+    every bit still set in V; without V tracked, m = 1: an accepting edge)."""
+    v = prod.state_v[prod.choice_state] if prod.tracks_v else np.full(prod.n_choices,
+                                                                      prod.full_v)
+    return ~prod.is_epsilon & ((v & ~prod.choice_acc) == 0)
+
+
+def regression_choices(prod: ProductMDP, annotated) -> np.ndarray:
+    """(n_choices,) bool: letter choices that take a regression edge under their V
+    (``ltlcert.envs.product_env.regression_edges``, the table the env uses)."""
+    from ltlcert.envs.product_env import regression_edges
+
+    ldba = annotated.ldba
+    nxt = np.asarray(ldba.next, dtype=np.int64)
+    table = regression_edges(nxt, np.asarray(annotated.marked(), dtype=bool),
+                             np.asarray(ldba.acc_bits(), dtype=np.int64) != 0,
+                             np.asarray(annotated.trap, dtype=bool),
+                             np.asarray(annotated.sweep))
+    cs = prod.choice_state
+    v = prod.state_v[cs] if prod.tracks_v else np.full(prod.n_choices, prod.full_v)
+    return ~prod.is_epsilon & table[v, prod.state_q[cs], prod.choice_letter]
+
+
+def episodic_objective(prod: ProductMDP, annotated, reward: np.ndarray, *,
+                       end_on_acceptance: bool, on_regress: str, r_d: float
+                       ) -> EpisodicObjective:
+    """The training objective on ``prod`` from its infinite-run reward (n_choices,)."""
+    if on_regress not in REGRESS_MODES:
+        raise ModelError(f"on_regress must be one of {REGRESS_MODES}, got {on_regress!r}")
+    r = np.asarray(reward, dtype=np.float64)
+    if r.shape != (prod.n_choices,):
+        raise ModelError(f"reward must have one entry per choice ({prod.n_choices}), got "
+                         f"shape {r.shape}")
+    regress = regression_choices(prod, annotated)
+    terminal = np.zeros(prod.n_choices, dtype=bool)
+    if end_on_acceptance:
+        terminal |= round_choices(prod)
+    if on_regress != "ignore":
+        r = np.where(regress, r_d, r)
+    if on_regress == "trap":
+        terminal |= regress
+    n, c = prod.n_states, prod.n_choices
+    t = prod.transitions.tocoo()
+    keep = ~terminal[t.row]
+    rows = np.concatenate([t.row[keep], np.flatnonzero(terminal), [c]])
+    cols = np.concatenate([t.col[keep], np.full(int(terminal.sum()), n), [n]])
+    vals = np.concatenate([t.data[keep], np.ones(int(terminal.sum())), [1.0]])
+    trans = sp.csr_matrix((vals, (rows, cols)), shape=(c + 1, n + 1))
+    mdp = FiniteMDP(trans, np.append(prod.row_groups, c + 1), initial=prod.initial)
+    return EpisodicObjective(mdp, np.append(r, 0.0), terminal, regress)
