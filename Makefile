@@ -22,8 +22,10 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2
 
 demo: $(STAMP)
-	# Example 1's annotated LDBA, then the whole pipeline on a reduced budget.
+	# Example 1's annotated LDBA; the committed policies simulated again (checked against
+	# their committed records: Table 1 and Figure 1); then the whole pipeline on a reduced budget.
 	$(VENV)/bin/ltlcert translate "F(a & F b)" --annotate --exclusive-ap a,b --format text
+	$(VENV)/bin/ltlcert demo
 	$(VENV)/bin/ltlcert reproduce --quick
 
 bench: $(STAMP)
