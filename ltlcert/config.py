@@ -34,7 +34,8 @@ from ltlcert.outputs import atomic_write_text
 __all__ = ["ExperimentConfig", "TaskConfig", "WorkspaceConfig", "RewardConfig",
            "DynamicsConfig", "EpisodeConfig", "TrainingConfig", "EvaluationConfig",
            "load_config", "config_from_dict", "save_config", "dump_toml", "parse_override",
-           "build_task", "check_seed_range", "SEED_LIMIT"]
+           "build_task", "check_seed_range", "SEED_LIMIT", "DT_RANGE",
+           "MAX_EPISODE_STEPS"]
 
 _AP_NAME = re.compile(r"^[a-z_][A-Za-z0-9_]*$")
 _RUN_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")
@@ -90,6 +91,23 @@ def _need(key: str, ok: bool, what: str, x: Any) -> None:
         if isinstance(x, float) and x.is_integer():
             x = int(x)  # "got -1", as the user wrote it
         raise ConfigError(f"{key} must be {what}, got {x!r}")
+
+
+#: Physical range of the simulation step Δt (s). The car moves at most ~1.1 units per second
+#: (|v| ≤ 1, U = [-1, 1]²) and the automaton reads the label of each visited state only, so
+#: above 1 s a step can jump across the paper's 1 × 1 regions; below 1 ms the paper's 600-step
+#: horizon covers 0.6 s, in which no goal is reachable.
+DT_RANGE = (1e-3, 1.0)
+#: Longest episode or evaluation horizon, in steps: 500× the paper's 200-step episodes. The
+#: evaluation keeps every trajectory ((states, horizon + 1, 3) floats), so 10**18 would be
+#: an out-of-memory error far from the config key that caused it.
+MAX_EPISODE_STEPS = 100_000
+
+
+def _steps(key: str, x: Any, low: int) -> int:
+    n = _int(key, x)
+    _need(key, low <= n <= MAX_EPISODE_STEPS, f"in [{low}, {MAX_EPISODE_STEPS:,}] steps", n)
+    return n
 
 
 def _vec(key: str, x: Any, n: int) -> tuple[float, ...]:
@@ -187,7 +205,8 @@ class DynamicsConfig:
     @classmethod
     def parse(cls, d: dict, key: str) -> "DynamicsConfig":
         dt = _num(f"{key}.dt", d.get("dt", 0.1))
-        _need(f"{key}.dt", dt > 0, "> 0", dt)
+        lo, hi = DT_RANGE
+        _need(f"{key}.dt", lo <= dt <= hi, f"in [{lo}, {hi}] seconds (the paper: 0.1)", dt)
         return cls(dt, _choice(f"{key}.integrator", d.get("integrator", "rk4"),
                                ("rk4", "euler", "exact")))
 
@@ -221,12 +240,10 @@ class EpisodeConfig:
 
     @classmethod
     def parse(cls, d: dict, key: str) -> "EpisodeConfig":
-        n = _int(f"{key}.max_steps", d.get("max_steps", 200))
-        _need(f"{key}.max_steps", n >= 1, "≥ 1", n)
+        n = _steps(f"{key}.max_steps", d.get("max_steps", 200), 1)
         nf = d.get("max_steps_fixed")
         if nf is not None:
-            nf = _int(f"{key}.max_steps_fixed", nf)
-            _need(f"{key}.max_steps_fixed", nf >= 1, "≥ 1", nf)
+            nf = _steps(f"{key}.max_steps_fixed", nf, 1)
         from ltlcert.envs.product_env import Q_INIT_STRATEGIES
 
         q = _choice(f"{key}.q_init", d.get("q_init", "uniform"), tuple(sorted(Q_INIT_STRATEGIES)))
@@ -276,10 +293,9 @@ class EvaluationConfig:
     @classmethod
     def parse(cls, d: dict, key: str) -> "EvaluationConfig":
         n = _int(f"{key}.n_initial", d.get("n_initial", 30))
-        h = _int(f"{key}.horizon", d.get("horizon", 600))
+        h = _steps(f"{key}.horizon", d.get("horizon", 600), 1)
         seed = _int(f"{key}.seed", d.get("seed", 0))
         _need(f"{key}.n_initial", n >= 1, "≥ 1", n)
-        _need(f"{key}.horizon", h >= 1, "≥ 1", h)
         _need(f"{key}.seed", seed >= 0, "≥ 0", seed)
         starts = d.get("starts", [])
         if not isinstance(starts, list):
@@ -380,7 +396,8 @@ def config_from_dict(data: Mapping, source: str | None = None) -> ExperimentConf
 
 def _check_regions(cfg: ExperimentConfig) -> None:
     """The formula may only name regions of the workspace, every region must meet the
-    workspace, and the evaluation's start points must lie in it (fails before training)."""
+    workspace, and the evaluation's start points must lie in its free part (outside every
+    region, like every sampled start; fails before training)."""
     from ltlcert.envs.task import check_formula_regions
     from ltlcert.envs.workspace import Workspace
 
@@ -389,11 +406,17 @@ def _check_regions(cfg: ExperimentConfig) -> None:
         if a0 > x1 or a1 < x0 or b0 > y1 or b1 < y0:
             raise ConfigError(f"workspace.regions.{name}: the box lies outside the workspace "
                               f"bounds {list(cfg.workspace.bounds)}: the car can never reach it")
+    ws = Workspace(cfg.workspace.bounds, dict(cfg.workspace.regions))
     for i, (x, y, _) in enumerate(cfg.evaluation.starts):
         if not (x0 <= x <= x1 and y0 <= y <= y1):
             raise ConfigError(f"evaluation.starts[{i}]: ({x}, {y}) lies outside the workspace "
                               f"bounds {list(cfg.workspace.bounds)}")
-    ws = Workspace(cfg.workspace.bounds, dict(cfg.workspace.regions))
+        inside = [n for n, (a0, a1, b0, b1) in cfg.workspace.regions
+                  if a0 <= x <= a1 and b0 <= y <= b1]
+        if inside:   # the same closed boxes as Workspace.free_mask
+            raise ConfigError(f"evaluation.starts[{i}]: ({x}, {y}) lies inside region "
+                              f"{inside[0]!r} {dict(cfg.workspace.regions)[inside[0]]}; start "
+                              f"states must be in the free workspace, as every sampled start is")
     check_formula_regions(cfg.task.formula, ws)
 
 

@@ -79,14 +79,19 @@ def test_round_trip_with_ddpg_table(tmp_path):
     ("reward.r_g", "big", r"reward\.r_g must be a finite number, got 'big'"),
     ("reward.r_g", float("nan"), r"reward\.r_g must be a finite number"),
     ("reward.distance_from", "x", r"reward\.distance_from must be one of 's', 's_next'"),
-    ("episode.max_steps", 0, r"episode\.max_steps must be ≥ 1, got 0"),
+    ("episode.max_steps", 0, r"episode\.max_steps must be in \[1, 100,000\] steps, got 0"),
+    ("episode.max_steps", 10**18, r"episode\.max_steps must be in \[1, 100,000\] steps"),
+    ("episode.max_steps_fixed", 10**6, r"episode\.max_steps_fixed must be in \[1, 100,000\]"),
+    ("evaluation.horizon", 10**9, r"evaluation\.horizon must be in \[1, 100,000\] steps"),
     ("episode.max_steps", 2.5, r"episode\.max_steps must be an integer, got 2\.5"),
     ("episode.max_steps_fixed", True, r"episode\.max_steps_fixed must be an integer"),
     ("episode.q_init", "random", r"episode\.q_init must be one of 'fixed', 'uniform'"),
     ("episode.end_on_acceptance", 1, r"episode\.end_on_acceptance must be true or false, "
      r"got 1"),
     ("dynamics.integrator", "midpoint", r"dynamics\.integrator must be one of"),
-    ("dynamics.dt", 0, r"dynamics\.dt must be > 0"),
+    ("dynamics.dt", 0, r"dynamics\.dt must be in \[0\.001, 1\.0\] seconds .*got 0$"),
+    ("dynamics.dt", 1e300, r"dynamics\.dt must be in \[0\.001, 1\.0\] seconds"),
+    ("dynamics.dt", 1e-6, r"dynamics\.dt must be in \[0\.001, 1\.0\] seconds"),
     ("evaluation.n_initial", -3, r"evaluation\.n_initial must be ≥ 1"),
     ("evaluation.starts", [[0, 0]], r"evaluation\.starts\[0\] must be a list of 3 numbers"),
     ("workspace.bounds", [5, -5, -5, 5], r"workspace\.bounds must be \[xmin, xmax"),
@@ -99,6 +104,10 @@ def test_round_trip_with_ddpg_table(tmp_path):
     ("name", ".hidden", r"name '\.hidden': use letters"),
     ("workspace.regions", {"a": [6, 7, 0, 1], "b": [2, 3.5, 2, 3.5]},
      r"workspace\.regions\.a: the box lies outside the workspace bounds"),
+    ("evaluation.starts", [[0, 0, 0], [3, 3, 0]],     # b = [2, 3.5]²
+     r"evaluation\.starts\[1\]: \(3\.0, 3\.0\) lies inside region 'b' .*free workspace"),
+    ("evaluation.starts", [[2, 2, 0]],                # on b's corner: regions are closed
+     r"evaluation\.starts\[0\]: \(2\.0, 2\.0\) lies inside region 'b'"),
     ("evaluation.starts", [[0, 0, 0], [9, 0, 0]],
      r"evaluation\.starts\[1\]: \(9\.0, 0\.0\) lies outside the workspace"),
 ])

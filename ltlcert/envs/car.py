@@ -30,7 +30,8 @@ import numpy as np
 
 from ltlcert.errors import EnvError
 
-__all__ = ["car_step", "car_derivative", "INTEGRATORS", "DEFAULT_BOUNDS", "DT", "wrap_angle"]
+__all__ = ["car_step", "car_derivative", "INTEGRATORS", "DEFAULT_BOUNDS", "DT", "wrap_angle",
+           "check_actions", "as_action_array"]
 
 DT = 0.1
 DEFAULT_BOUNDS = (-5.0, 5.0, -5.0, 5.0)
@@ -53,15 +54,39 @@ def _bounds_tuple(bounds: Any) -> tuple[float, float, float, float]:
     return (xmin, xmax, ymin, ymax)
 
 
-def check_actions(actions: np.ndarray, n: int) -> np.ndarray:
-    """Validate an (N, 2) action array (finite) and clip it to U = [-1, 1]²."""
-    a = np.asarray(actions, dtype=np.float64)
-    if a.shape != (n, 2):
-        raise EnvError(f"actions must have shape ({n}, 2), got {a.shape}")
+def as_action_array(actions: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """``actions`` as a float64 array of exactly ``shape``, finite.
+
+    Raises :class:`EnvError` for None, strings, booleans, complex or object values, ragged
+    sequences, a wrong shape and NaN/inf — not numpy's ValueError/TypeError."""
+    if actions is None:
+        raise EnvError(f"action is None; expected a float array of shape {shape}")
+    try:
+        a = np.asarray(actions)
+    except (TypeError, ValueError) as e:   # ragged nested sequences
+        raise EnvError(f"action {_short(actions)} is not an array of numbers ({e})") from None
+    if a.dtype.kind not in "iuf":          # ints and floats; not bool, complex, str, object
+        raise EnvError(f"action {_short(actions)} has dtype {a.dtype}; expected real numbers "
+                       f"(float32 or float64) of shape {shape}")
+    if a.shape != shape:
+        raise EnvError(f"actions must have shape {shape}, got {a.shape}")
+    a = a.astype(np.float64, copy=False)
     if not np.isfinite(a).all():
-        bad = int(np.argwhere(~np.isfinite(a).all(axis=1))[0, 0])
-        raise EnvError(f"action of car {bad} is not finite ({a[bad].tolist()}); "
+        rows = a.reshape(-1, shape[-1])
+        bad = int(np.argwhere(~np.isfinite(rows).all(axis=1))[0, 0])
+        raise EnvError(f"action of car {bad} is not finite ({rows[bad].tolist()}); "
                        "NaN/inf actions are rejected (check the policy output)")
+    return a
+
+
+def _short(x: Any) -> str:
+    r = repr(x)
+    return r if len(r) <= 40 else r[:37] + "..."
+
+
+def check_actions(actions: np.ndarray, n: int) -> np.ndarray:
+    """Validate an (N, 2) action array (real numbers, finite) and clip it to U = [-1, 1]²."""
+    a = as_action_array(actions, (n, 2))
     return np.minimum(np.maximum(a, -1.0), 1.0)
 
 

@@ -11,9 +11,11 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from ltlcert.envs.product_env import Q_INIT_STRATEGIES, ProductEnv
+from ltlcert.envs.car import as_action_array
+from ltlcert.envs.product_env import Q_INIT_STRATEGIES, ProductEnv, _numbers
 from ltlcert.envs.task import Task, make_task
 from ltlcert.envs.workspace import Workspace
+from ltlcert.errors import EnvError
 
 __all__ = ["LtlcertCarEnv", "example1_task", "ENV_ID"]
 
@@ -33,7 +35,8 @@ class LtlcertCarEnv(gymnasium.Env):
     Observation   ``Box(float32, (4 + n + m,))``: x, y ∈ workspace bounds; cos θ, sin θ;
                   one-hot automaton state q (n states); V bits (m acceptance sets)
     Action        ``Box(-1, 1, (2,), float32)``: speed v and steering angle φ (rad);
-                  NaN/inf raise ``EnvError``
+                  clipped to the box; NaN/inf, a wrong shape, None, strings or booleans
+                  raise ``EnvError``
     Reward        R_p of the paper (DESIGN.md §3): r_d on entering a trap, r_g on a
                   marked edge (under V before the update), else r_n · d(s, E)
     Start         position uniform in the free workspace (outside every region), heading
@@ -74,19 +77,25 @@ class LtlcertCarEnv(gymnasium.Env):
         options = options or {}
         rng = self.np_random
         if "state" in options:
-            state = np.asarray(options["state"], dtype=np.float64).reshape(1, 3)
+            state = _numbers(options["state"], "options['state']", "iuf")
+            if state.shape not in ((3,), (1, 3)):
+                raise EnvError(f"options['state'] must be (x, y, θ), got shape {state.shape}")
+            state = state.reshape(1, 3)
         else:
             xy = self.task.workspace.sample_free(rng, 1)
             state = np.concatenate([xy, rng.uniform(-np.pi, np.pi, (1, 1))], axis=1)
         if "q" in options:
-            q = int(options["q"])
+            q = _numbers(options["q"], "options['q']", "iu")
+            if q.shape != ():
+                raise EnvError(f"options['q'] must be one automaton state, got {q.tolist()}")
+            q = int(q)
         else:
             q = int(Q_INIT_STRATEGIES[self.q_init](self.task, rng.random(1))[0])
         obs = self._env.reset(states=state, q=q)
         return obs[0], {"q": q, "v": int(self._env.v[0])}
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(1, 2)
+        a = as_action_array(action, (2,)).reshape(1, 2)
         obs, r, term, trunc, info = self._env.step(a)
         out = {k: info[k][0].item() for k in
                ("accepting", "q", "v", "label", "marked", "trap", "round", "distance")}

@@ -126,6 +126,19 @@ def hash_uniforms(seed: int, env: np.ndarray, episode: np.ndarray, n: int) -> np
     return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
 
 
+def _numbers(x, what: str, kinds: str) -> np.ndarray:
+    """``x`` as an array whose dtype kind is in ``kinds`` ("iu": integers, "iuf": real
+    numbers); EnvError for None, strings, booleans, ragged sequences."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError):
+        a = np.asarray(None)
+    if a.dtype.kind not in kinds:
+        kind = "integers" if kinds == "iu" else "real numbers"
+        raise EnvError(f"{what} must be {kind}, got {x!r:.60}")
+    return a
+
+
 class ProductEnv:
     """N copies of the product MDP M × A_φ, stepped together (see the module docstring).
 
@@ -276,12 +289,15 @@ class ProductEnv:
             self._episode = self._episode + 1
         self.state, self.q = self._sample_starts(np.arange(n))
         if states is not None:
-            s = np.asarray(states, dtype=np.float64)
+            s = _numbers(states, "states", "iuf")
             if s.shape != (n, 3) or not np.isfinite(s).all():
                 raise EnvError(f"states must be a finite ({n}, 3) array, got shape {s.shape}")
-            self.state = s.copy()
+            self.state = s.astype(np.float64)
         if q is not None:
-            qq = np.broadcast_to(np.asarray(q, dtype=np.int64), (n,)).copy()
+            qq = _numbers(q, "q", "iu")
+            if qq.shape not in ((), (n,)):
+                raise EnvError(f"q must be an int or an ({n},) array, got shape {qq.shape}")
+            qq = np.broadcast_to(qq.astype(np.int64), (n,)).copy()
             if qq.min() < 0 or qq.max() >= self.n_q:
                 raise EnvError(f"q must be automaton states 0..{self.n_q - 1}, got {qq}")
             self.q = qq

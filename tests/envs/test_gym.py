@@ -75,3 +75,35 @@ def test_default_env_is_example1():
     assert env.unwrapped.task.formula == "F(a & F b)"
     obs, _ = env.reset(seed=0)
     assert obs.shape == (4 + env.unwrapped.task.ldba.n_states + 1,)
+
+
+@pytest.mark.parametrize("action,message", [
+    (None, "action is None"),
+    ("left", "has dtype <U4"),
+    ([0.1, "x"], "has dtype <U"),
+    (True, "has dtype bool"),
+    (np.array([1j, 0]), "has dtype complex"),
+    ([[0.0, 0.0], [0.0]], "is not an array of numbers"),
+    (np.zeros(3, np.float32), r"shape \(2,\), got \(3,\)"),
+    (np.zeros((1, 2), np.float32), r"shape \(2,\), got \(1, 2\)"),
+    (np.zeros((2, 1), np.float32), r"shape \(2,\), got \(2, 1\)"),
+    ([np.inf, 0.0], "not finite"),
+])
+def test_every_bad_action_is_an_env_error(hand, action, message):
+    env = LtlcertCarEnv(hand_task(hand, "ex1"))
+    env.reset(seed=0)
+    with pytest.raises(EnvError, match=message):
+        env.step(action)
+    env.step([0.5, -0.5])          # a plain list of floats is a valid action
+
+
+@pytest.mark.parametrize("options,message", [
+    ({"state": "here"}, r"options\['state'\] must be real numbers"),
+    ({"state": [0.0, 0.0]}, r"options\['state'\] must be \(x, y, θ\), got shape \(2,\)"),
+    ({"q": "q0"}, r"options\['q'\] must be integers"),
+    ({"q": [0, 1]}, r"options\['q'\] must be one automaton state"),
+])
+def test_bad_reset_options_are_env_errors(hand, options, message):
+    env = LtlcertCarEnv(hand_task(hand, "ex1"))
+    with pytest.raises(EnvError, match=message):
+        env.reset(seed=0, options=options)

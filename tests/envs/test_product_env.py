@@ -383,7 +383,40 @@ def test_reset_overrides_and_errors(hand):
         env.reset(states=np.zeros((3, 3)))
     with pytest.raises(EnvError, match="q must be automaton states"):
         env.reset(q=5)
+    with pytest.raises(EnvError, match="states must be real numbers"):
+        env.reset(states="origin")
+    with pytest.raises(EnvError, match="q must be integers"):
+        env.reset(q=0.5)
+    with pytest.raises(EnvError, match="q must be an int or an"):
+        env.reset(q=[[0, 1]])
     with pytest.raises(EnvError, match="unknown q_init strategy 'rand'"):
         make_env(hand, "ex1", q_init="rand")
     with pytest.raises(EnvError, match="distance_from"):
         make_env(hand, "ex1", distance_from="x")
+
+
+BAD_ACTIONS = [
+    (None, "action is None"),
+    ("fast", "has dtype <U4"),
+    (b"ab", "has dtype"),
+    ([["a", "b"], ["c", "d"]], "has dtype <U1"),
+    (np.zeros((2, 2), dtype=bool), "has dtype bool"),
+    (np.zeros((2, 2), dtype=complex), "has dtype complex128"),
+    (np.array([[object(), 0.0], [0.0, 0.0]]), "has dtype object"),
+    ([[0.0, 0.0], [0.0]], "is not an array of numbers"),
+    (np.zeros((2, 3)), r"shape \(2, 2\), got \(2, 3\)"),
+    (np.zeros(4), r"shape \(2, 2\), got \(4,\)"),
+    (np.zeros((1, 2)), r"shape \(2, 2\), got \(1, 2\)"),
+    (0.5, r"shape \(2, 2\), got \(\)"),
+]
+
+
+@pytest.mark.parametrize("action,message", BAD_ACTIONS)
+def test_every_bad_action_is_an_env_error(hand, action, message):
+    env = make_env(hand, "ex1", n=2)
+    state = env.state.copy()
+    with pytest.raises(EnvError, match=message):
+        env.step(action)
+    np.testing.assert_array_equal(env.state, state)     # nothing moved
+    env.step(np.zeros((2, 2), np.float32))               # still usable; ints work too
+    env.step(np.zeros((2, 2), np.int64))
