@@ -18,6 +18,7 @@ __all__ = [
     "AutomatonError",
     "EnvError",
     "TrainingError",
+    "DirectoryLockedError",
 ]
 
 
@@ -98,3 +99,15 @@ class EnvError(LtlcertError, ValueError):
 class TrainingError(LtlcertError, RuntimeError):
     """Training cannot go on: a policy produced NaN/inf actions, or a run directory holds a
     checkpoint of a different configuration."""
+
+
+class DirectoryLockedError(LtlcertError):
+    """An output directory (a training run, a reproduction's work directory) is being
+    written by another ltlcert process; ``pid`` is that process (None if it is unknown)."""
+
+    def __init__(self, message: str, path: str | None = None, pid: int | None = None):
+        self.path, self.pid = path, pid
+        super().__init__(message)
+
+    def __reduce__(self):
+        return type(self), (str(self), self.path, self.pid)

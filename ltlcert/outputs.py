@@ -11,19 +11,27 @@ layer, the audit and the job runner can use it cheaply.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import importlib.metadata
 import json
 import os
 import platform
+import re
 import subprocess
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-from ltlcert.errors import ConfigError
+from ltlcert.errors import ConfigError, DirectoryLockedError
 
 __all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "publish_mode",
-           "output_dir", "git_commit", "run_metadata", "cpu_model"]
+           "output_dir", "git_commit", "run_metadata", "cpu_model", "locked_dir",
+           "remove_temp_files", "LOCK_NAME"]
+
+#: The lock file of an output directory (see :func:`locked_dir`).
+LOCK_NAME = ".ltlcert.lock"
+#: The names :func:`atomic_file` gives its temporary files: ``.<name>.<8 random>.tmp<suffix>``.
+_TEMP_NAME = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp(\.[^.]*)?$")
 
 
 @contextlib.contextmanager
@@ -32,6 +40,7 @@ def atomic_file(path: str | os.PathLike) -> Iterator[Path]:
     extension, like ``savefig``, still work); on success it replaces ``path``, on any
     failure it is removed."""
     path = Path(path)
+    # The name must match _TEMP_NAME, so that remove_temp_files finds what a kill left.
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
                                suffix=".tmp" + path.suffix)
     os.close(fd)
@@ -83,6 +92,75 @@ def output_dir(path: str | os.PathLike, what: str, create: bool = True) -> Path:
             raise ConfigError(f"{what} {p}: cannot create the directory ({e.strerror})"
                               ) from e
     return p
+
+
+#: Directories this process holds locks on: real path → (fd, depth), so that a nested
+#: ``locked_dir`` of the same directory (``reproduce`` running a job inline) does not
+#: deadlock against itself — flock locks belong to an open file, not to a process.
+_HELD: dict[str, list[int]] = {}
+
+
+@contextlib.contextmanager
+def locked_dir(path: str | os.PathLike, what: str = "directory") -> Iterator[Path]:
+    """Create ``path`` (as :func:`output_dir`) and hold an exclusive lock on it while the
+    block runs: ``fcntl.flock`` on ``path/.ltlcert.lock``, which records the holder's pid.
+
+    A second writer gets :class:`DirectoryLockedError` at once, naming the holder's pid. The
+    kernel releases a flock when its process dies, however it dies, so a lock left by a
+    killed process never blocks; on taking the lock, the temporary files such a process left
+    (:func:`remove_temp_files`) are deleted — no other writer can be using them."""
+    p = output_dir(path, what)
+    key = os.path.realpath(p)
+    if key in _HELD:
+        _HELD[key][1] += 1
+        try:
+            yield p
+        finally:
+            _HELD[key][1] -= 1
+        return
+    lock = p / LOCK_NAME
+    try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as e:
+        raise ConfigError(f"{what} {p}: cannot create the lock file {LOCK_NAME} "
+                          f"({e.strerror})") from e
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = _lock_holder(fd)
+        os.close(fd)
+        raise DirectoryLockedError(
+            f"{what} {p} is in use by another ltlcert process "
+            f"(pid {holder if holder is not None else 'unknown'}); wait for it to finish, "
+            f"or use another directory", str(p), holder) from None
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        remove_temp_files(p)
+        _HELD[key] = [fd, 1]
+        yield p
+    finally:
+        _HELD.pop(key, None)
+        os.close(fd)       # releases the lock; the file stays (unlinking it would race)
+
+
+def _lock_holder(fd: int) -> int | None:
+    with contextlib.suppress(OSError, ValueError):
+        return int(os.pread(fd, 32, 0).decode().strip())
+    return None
+
+
+def remove_temp_files(directory: str | os.PathLike, recursive: bool = False) -> list[Path]:
+    """Delete the temporary files of :func:`atomic_file` that a killed writer left in
+    ``directory`` (and below it, if ``recursive``); returns them. Call it only while no
+    writer can be active there (under :func:`locked_dir`)."""
+    d = Path(directory)
+    found = d.rglob(".*.tmp*") if recursive else d.glob(".*.tmp*")
+    gone = [f for f in found if _TEMP_NAME.match(f.name) and f.is_file()]
+    for f in gone:
+        with contextlib.suppress(FileNotFoundError):
+            f.unlink()
+    return gone
 
 
 def _git(*args: str) -> str | None:

@@ -47,7 +47,7 @@ def test_output_dir_names_the_file_in_the_way(tmp_path):
 
 def test_run_metadata_without_importing_torch():
     meta = run_metadata()
-    assert set(meta) == {"versions", "git_commit", "git_dirty", "platform"}
+    assert set(meta) == {"versions", "git_commit", "git_dirty", "platform", "cpu"}
     assert {"python", "ltlcert", "numpy", "torch"} <= set(meta["versions"])
     assert meta["git_dirty"] in (True, False, None)
     if meta["git_commit"] is not None:

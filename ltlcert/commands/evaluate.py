@@ -1,13 +1,14 @@
 """``ltlcert evaluate``: success rate of a trained run from fixed initial states.
 
-    ltlcert evaluate RUN_DIR [--initial-states N] [--horizon H] [--json]
+    ltlcert evaluate RUN_DIR [--initial-states N] [--horizon H] [--json] [--no-write]
 
 Each seed of the run is simulated closed loop from the same N initial states (default: the
 config's evaluation.n_initial, 30) for H steps (evaluation.horizon, 600), from q_0 with V full.
 A trace succeeds when it avoids traps and takes an edge of every acceptance set in the last
 half of the horizon (for co-safety formulas: an accepting transition within H; see
 ``ltlcert.rl.evaluate``). Prints the rate and its 95% Clopper–Pearson interval per seed and
-pooled, and writes RUN_DIR/evaluation.json.
+pooled, and writes RUN_DIR/evaluation.json (not with --no-write). Writing takes the run
+directory's lock: while the run is being trained, use --no-write.
 """
 
 from __future__ import annotations
@@ -29,10 +30,24 @@ def register(subparsers) -> None:
     p.add_argument("--horizon", type=int, default=None, help="closed-loop steps "
                    "(default: evaluation.horizon)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-write", action="store_true",
+                   help="do not write RUN_DIR/evaluation.json (and take no lock: works while "
+                        "the run is being trained)")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
+    from ltlcert.outputs import locked_dir
+
+    # evaluation.json goes into the run directory: one writer at a time, as for train. A
+    # path that is no directory gets load_agent's error, not a new directory with a lock.
+    if args.no_write or not Path(args.run_dir).is_dir():
+        return _evaluate(args)
+    with locked_dir(args.run_dir, "run directory"):
+        return _evaluate(args)
+
+
+def _evaluate(args) -> int:
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.errors import ConfigError
     from ltlcert.rl.evaluate import evaluate
@@ -50,7 +65,9 @@ def _run(args) -> int:
     res = evaluate(agent, build_task(cfg), n_initial=n, horizon=h, seed=ev.seed, seeds=seeds)
     out = {"run_dir": str(args.run_dir), "method": meta["method"], "steps": meta["steps"],
            **res.summary()}
-    atomic_write_text(Path(args.run_dir) / "evaluation.json", json.dumps(out, indent=2) + "\n")
+    if not args.no_write:
+        atomic_write_text(Path(args.run_dir) / "evaluation.json",
+                          json.dumps(out, indent=2) + "\n")
     if args.json:
         print(json.dumps(out))
         return 0

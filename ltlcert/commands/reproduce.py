@@ -144,7 +144,7 @@ def command_line(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ltlcert.outputs import output_dir
+    from ltlcert.outputs import locked_dir, output_dir, remove_temp_files
     from ltlcert.reproduce.jobs import build_jobs
     from ltlcert.reproduce.pipeline import reproduce
     from ltlcert.reproduce.report import console_table
@@ -169,10 +169,15 @@ def run(args: argparse.Namespace) -> int:
     if plan.quick:
         print("QUICK RUN — reduced budget, not the paper's numbers", flush=True)
     log = lambda msg: print(f"[reproduce] {msg}", file=sys.stderr, flush=True)  # noqa: E731
-    summary, rep = reproduce(plan, out, work, backend=args.backend, n_jobs=n_jobs,
-                             address=args.ray_address, figures=not args.no_figures,
-                             command=command_line(args), log=log,
-                             report_only=args.report_only)
+    # One reproduction per work (and report) directory: a second one is refused. Holding
+    # the lock, the temp files that a killed run's jobs left under work/jobs are removed
+    # (each training run's directory has its own lock, taken by train).
+    with locked_dir(work, "--work"), locked_dir(out, "--out"):
+        remove_temp_files(work / "jobs", recursive=True)
+        summary, rep = reproduce(plan, out, work, backend=args.backend, n_jobs=n_jobs,
+                                 address=args.ray_address, figures=not args.no_figures,
+                                 command=command_line(args), log=log,
+                                 report_only=args.report_only)
     label = None if not summary else next(iter(next(iter(summary.values())).values())
                                           ).get("label")
     print(console_table(summary, label))

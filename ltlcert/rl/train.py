@@ -39,7 +39,14 @@ The run directory holds
   The evaluation draws from no training stream, so it changes nothing in the run.
 
 The CSV files are written before the checkpoint: a run killed between the two resumes from
-the older checkpoint and writes them again, so they never fall behind it.
+the older checkpoint and writes them again, so they never fall behind it. Every file is
+written atomically (``ltlcert.outputs.atomic_file``), so a kill at any point leaves a
+directory that a plain rerun resumes to the uninterrupted run's files, bit for bit
+(tests/rl/test_run_dir.py kills it at every write). ``train`` holds the directory's lock
+(``ltlcert.outputs.locked_dir``) throughout: a second writer is refused with the holder's
+pid, and the temp files of a killed writer are removed. A checkpoint is resumed when the
+config agrees on everything but :data:`RESUME_IGNORES` (step budget, checkpoint interval,
+threads, name, description).
 """
 
 from __future__ import annotations
@@ -58,13 +65,13 @@ import torch
 
 from ltlcert.config import build_task, check_seed_range
 from ltlcert.errors import ConfigError, TrainingError
-from ltlcert.outputs import atomic_file, atomic_write_text, output_dir, run_metadata
+from ltlcert.outputs import atomic_file, atomic_write_text, locked_dir, run_metadata
 from ltlcert.rl.buffer import ReplayBuffer
 from ltlcert.rl.ddpg import DDPG, DDPGConfig, ExplorationNoise
 from ltlcert.rl.epsilon import choose_epsilon_jumps
 
 __all__ = ["train", "TrainResult", "load_agent", "CURVE_FIELDS", "DIAGNOSTIC_FIELDS",
-           "PROGRESS_FIELDS", "DIAGNOSTICS_EVERY", "PROGRESS_EVERY"]
+           "PROGRESS_FIELDS", "DIAGNOSTICS_EVERY", "PROGRESS_EVERY", "RESUME_IGNORES"]
 
 CURVE_FIELDS = ("step", "member", "seed", "episode", "return", "length",
                 "normalized_reward", "success", "q_init")
@@ -214,54 +221,57 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     steps = int(cfg.training.steps if steps is None else steps)
     seed = int(cfg.training.seed if seed is None else seed)
     dcfg, task, env, agent, buffer = _setup(cfg, method, steps, seed, n_seeds)
-    run_dir = output_dir(out_dir or f"runs/{cfg.name}-{method}-s{seed}", "run directory")
-    meta = {"experiment": cfg.to_dict(), "ddpg": dcfg.to_dict(), "method": method,
-            "steps": steps, "seed": seed, "n_seeds": n_seeds,
-            "episode_steps": cfg.episode.steps_for(method)}
-    torch.set_num_threads(dcfg.threads)
-    rng = np.random.default_rng(seed)
-    gen = torch.Generator().manual_seed(seed)
-    noise = ExplorationNoise(dcfg, (n_seeds, env.act_dim), rng)
-    loop = _Loop(0, env.reset(seed), np.zeros(n_seeds), np.zeros(n_seeds, bool),
-                 np.zeros(n_seeds, np.int64), np.ones(n_seeds, bool), -1, env.q.copy(), [],
-                 [], [], np.zeros(n_seeds))
-    probe = _ProgressProbe(cfg, task, seed, progress_every)
-    ckpt = run_dir / "checkpoint.pt"
-    if resume and ckpt.exists():
-        _check_same_run(run_dir, meta)
-        state = _read_checkpoint(run_dir)
-        done = int(state["loop"]["t"])
-        if done >= steps:              # already trained as far: touch nothing, not even config
-            agent.load_state_dict(state["agent"])
-            return TrainResult(run_dir, agent, state["loop"]["curves"].tolist(), done)
-        loop = _load(state, agent, buffer, env, rng, gen, noise)
-    elif not resume:
-        _discard_old_run(run_dir)
-    atomic_write_text(run_dir / "config.json",
-                      json.dumps({**meta, **run_metadata()}, indent=2) + "\n")
+    # One writer per run directory: a second train (or evaluate) on it is refused, so two
+    # runs never mix their config.json and checkpoint; the lock also clears temp files that
+    # a killed writer left.
+    with locked_dir(out_dir or f"runs/{cfg.name}-{method}-s{seed}", "run directory") as run_dir:
+        meta = {"experiment": cfg.to_dict(), "ddpg": dcfg.to_dict(), "method": method,
+                "steps": steps, "seed": seed, "n_seeds": n_seeds,
+                "episode_steps": cfg.episode.steps_for(method)}
+        torch.set_num_threads(dcfg.threads)
+        rng = np.random.default_rng(seed)
+        gen = torch.Generator().manual_seed(seed)
+        noise = ExplorationNoise(dcfg, (n_seeds, env.act_dim), rng)
+        loop = _Loop(0, env.reset(seed), np.zeros(n_seeds), np.zeros(n_seeds, bool),
+                     np.zeros(n_seeds, np.int64), np.ones(n_seeds, bool), -1, env.q.copy(), [],
+                     [], [], np.zeros(n_seeds))
+        probe = _ProgressProbe(cfg, task, seed, progress_every)
+        ckpt = run_dir / "checkpoint.pt"
+        if resume and ckpt.exists():
+            _check_same_run(run_dir, meta)
+            state = _read_checkpoint(run_dir)
+            done = int(state["loop"]["t"])
+            if done >= steps:              # already trained as far: touch nothing, not even config
+                agent.load_state_dict(state["agent"])
+                return TrainResult(run_dir, agent, state["loop"]["curves"].tolist(), done)
+            loop = _load(state, agent, buffer, env, rng, gen, noise)
+        elif not resume:
+            _discard_old_run(run_dir)
+        atomic_write_text(run_dir / "config.json",
+                          json.dumps({**meta, **run_metadata()}, indent=2) + "\n")
 
-    save = lambda: _save(ckpt, run_dir, agent, buffer, env, rng, gen, noise, loop)  # noqa
-    bar = _progress(progress, steps, loop.t)
-    try:
-        with _DeferredInterrupt() as stop:
-            while loop.t < steps:
-                with torch.inference_mode():       # no autograd anywhere: cheaper dispatch
-                    _step(loop, agent, buffer, env, rng, gen, noise, dcfg, seed)
-                probe(loop, agent)
-                if dcfg.checkpoint_every and loop.t % dcfg.checkpoint_every == 0:
-                    save()
-                if bar is not None and (loop.t % 1000 == 0 or loop.t == steps):
-                    _show(bar, loop)
-                if callback is not None:
-                    callback(loop.t)
-                if stop.requested:
-                    save()
-                    raise KeyboardInterrupt
-    finally:
-        if bar is not None:
-            bar.close()
-    save()
-    return TrainResult(run_dir, agent, loop.curves, loop.t)
+        save = lambda: _save(ckpt, run_dir, agent, buffer, env, rng, gen, noise, loop)  # noqa
+        bar = _progress(progress, steps, loop.t)
+        try:
+            with _DeferredInterrupt() as stop:
+                while loop.t < steps:
+                    with torch.inference_mode():       # no autograd anywhere: cheaper dispatch
+                        _step(loop, agent, buffer, env, rng, gen, noise, dcfg, seed)
+                    probe(loop, agent)
+                    if dcfg.checkpoint_every and loop.t % dcfg.checkpoint_every == 0:
+                        save()
+                    if bar is not None and (loop.t % 1000 == 0 or loop.t == steps):
+                        _show(bar, loop)
+                    if callback is not None:
+                        callback(loop.t)
+                    if stop.requested:
+                        save()
+                        raise KeyboardInterrupt
+        finally:
+            if bar is not None:
+                bar.close()
+        save()
+        return TrainResult(run_dir, agent, loop.curves, loop.t)
 
 
 class _DeferredInterrupt:
@@ -430,20 +440,35 @@ def _discard_old_run(run_dir: Path) -> None:
         (run_dir / name).unlink(missing_ok=True)
 
 
+#: config.json keys that may change between a run and its resumption: they change no
+#: number of the run (networks, buffer, curves, diagnostics, progress). A larger step budget
+#: extends a run exactly; the others say how often to checkpoint, how many torch threads
+#: to use (a speed setting: torch promises no bitwise equality across thread counts, so a
+#: run resumed with another count is reproducible from its segments, not from the config
+#: alone) and how the config is labelled.
+#: Every other key — also the evaluation settings that progress.csv depends on — must agree.
+RESUME_IGNORES = (("steps",), ("experiment", "training", "steps"),
+                  ("ddpg", "checkpoint_every"), ("ddpg", "threads"),
+                  ("experiment", "ddpg", "checkpoint_every"), ("experiment", "ddpg", "threads"),
+                  ("experiment", "name"), ("experiment", "description"))
+
+
 def _check_same_run(run_dir: Path, meta: dict[str, Any]) -> None:
-    """Resuming under another configuration would silently mix two experiments."""
+    """Resuming under another configuration would silently mix two experiments; only the
+    keys of :data:`RESUME_IGNORES` may differ."""
     try:
         old = json.loads((run_dir / "config.json").read_text())
     except (OSError, json.JSONDecodeError) as e:
         raise TrainingError(f"{run_dir}: has a checkpoint but no readable config.json "
                             f"({e}); delete the checkpoint or choose another --out") from e
     new = json.loads(json.dumps(meta))
-    for skip in (("steps",), ("experiment", "training", "steps")):   # extending is fine
+    for skip in RESUME_IGNORES:
         for d in (new, old):
             node = d
             for k in skip[:-1]:
-                node = node.get(k, {})
-            node.pop(skip[-1], None)
+                node = node.get(k, {}) if isinstance(node, dict) else {}
+            if isinstance(node, dict):
+                node.pop(skip[-1], None)
     where = _first_difference({k: old.get(k) for k in new}, new)
     if where is not None:
         key, was, now = where
