@@ -294,6 +294,13 @@ def ref_obs(s, q, v, n, m):
         [float(v >> i & 1) for i in range(m)]
 
 
+#: (state, q, V) from which a round completes at once: in b after a (ex1; the sink then
+#: accepts); in b with only F_b pending (gfab); in d (until: the sink); in a in the G a part.
+ROUND_STARTS = {"ex1": ([2.75, 2.75, 0.0], 1, 1), "gfab": ([2.75, 2.75, 0.0], 0, 2),
+                "until1": ([3.75, 2.25, 0.0], 0, 1), "until2": ([3.75, 2.25, 0.0], 0, 1),
+                "fga": ([2.5, 2.5, 0.0], 1, 1)}
+
+
 @pytest.mark.parametrize("end", [False, True])
 @pytest.mark.parametrize("name", ["ex1", "gfab", "until1", "until2", "fga"])
 def test_batched_matches_scalar_reference(hand, name, end):
@@ -302,6 +309,10 @@ def test_batched_matches_scalar_reference(hand, name, end):
                    end_on_acceptance=end)
     ann, ws = env.task.annotated, env.task.workspace
     rng = np.random.default_rng(7)
+    # Env 0 starts where an acceptance round completes within two steps, for every automaton
+    # (random starts in the free workspace never complete one for gfab or fga), so that the
+    # round bookkeeping is checked against the reference for each of them.
+    env.state[0], env.q[0], env.v[0] = ROUND_STARTS[name]
     refs = [[list(env.state[i]), int(env.q[i]), int(env.v[i]), 0] for i in range(n_env)]
     rounds = 0
     for _ in range(steps):
@@ -332,7 +343,7 @@ def test_batched_matches_scalar_reference(hand, name, end):
             refs[i] = [s2, q2, v2, t]
             np.testing.assert_allclose(obs[i], ref_obs(s2, q2, v2, env.n_q, env.m), atol=1e-5)
             np.testing.assert_allclose(env.state[i], s2, atol=1e-9)
-    assert rounds > 0 or name in ("gfab", "fga")   # the sinks' rounds are exercised
+    assert rounds > 0                                 # round = True was compared, too
 
 
 def test_streams_independent_of_n_and_reproducible(hand):

@@ -82,10 +82,24 @@ def test_cosafety_criterion_equals_reaching_acceptance(example1):
     assert np.allclose(r["states"][:, :, -1], r["states"][:, :, 0])   # it did not move
     res = evaluate(agent, task, n_initial=6, horizon=20)
     assert res.success.shape == (2, 6) and not res.success.any()
-    assert (res.success == res.reached_accepting).all()
     s = res.summary()
     assert s["pooled"]["n"] == 12 and s["members"][0]["ci_high"] == pytest.approx(
         clopper_pearson(0, 6)[1])
+
+
+def test_success_equals_reaching_acceptance_on_a_policy_that_succeeds_late(example1):
+    # Full speed, straight ahead: from (-4.5, -4.5) heading π/4 the car crosses a at step
+    # ~14 and enters b at step ~93, in the last half of the 150-step horizon; the other two
+    # starts never reach b. So success (acceptance in the last half) and reached_accepting
+    # (anywhere) agree on a mixed result, and the accepting step is past H/2.
+    agent = _still_agent(example1, 2)
+    agent.act = lambda obs: torch.tensor([1.0, 0.0]).expand(*obs.shape[:-1], 2)
+    states = np.array([[-4.5, -4.5, np.pi / 4], [-4.5, -4.5, -3 * np.pi / 4],
+                       [0.0, -2.5, np.pi / 2]])
+    res = evaluate(agent, example1, states=states, horizon=150)
+    assert res.success.tolist() == [[True, False, False]] * 2
+    assert (res.success == res.reached_accepting).all()
+    assert 75 < res.first_accept[0, 0] < 100 and (res.first_accept[:, 1:] == -1).all()
 
 
 def test_rollout_rejects_nan_policies(example1):

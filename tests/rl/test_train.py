@@ -266,3 +266,25 @@ def test_load_agent_names_a_broken_run_directory(tmp_path, trained, fix, message
     with pytest.raises(ConfigError, match=message) as e:
         load_agent(run)
     assert str(run) in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("mode, ends, pays_r_d", [("trap", True, True),
+                                                   ("penalize", False, True),
+                                                   ("ignore", False, False)])
+def test_on_regress_goes_from_the_config_to_the_training_env(mode, ends, pays_r_d):
+    # Example 3 case 1: b, then c loses the b-branch of F(b & (!c U d)) — a regression edge.
+    # The config's episode.on_regress must reach the env that train() steps.
+    from ltlcert.config import load_config
+
+    cfg = load_config("experiments/example3_case1.toml", {"episode.on_regress": mode})
+    _, task, env, _, _ = train_mod._setup(cfg, "fixed", 10, 0, 1)
+    env.reset(states=[[-3.5, 1.5, 0.0]], q=task.ldba.initial)            # in b
+    _, r, _, _, info = env.step(np.zeros((1, 2)))
+    assert r[0] == cfg.reward.r_g and not info["regress"][0]
+    env.reset(states=[[0.0, 1.0, 0.0]], q=int(info["q"][0]))             # then in c
+    _, r, term, trunc, info = env.step(np.zeros((1, 2)))
+    assert info["regress"][0] and not info["trap"][0]
+    assert (bool(term[0]), bool(trunc[0])) == (ends, False)
+    assert (r[0] == cfg.reward.r_d) == pays_r_d
+    if not pays_r_d:
+        assert r[0] == pytest.approx(cfg.reward.r_n * info["distance"][0])
