@@ -1,31 +1,93 @@
-"""A gymnasium wrapper of one product environment: ``LtlcertCarEnv``, id ``ltlcert/Car-v0``.
+"""Gymnasium environments of the car in the product with an annotated LDBA, id
+``ltlcert/Car-v0``: :class:`LtlcertCarEnv` (one car) and :class:`LtlcertCarVectorEnv`
+(N cars, the batched :class:`~ltlcert.envs.product_env.ProductEnv`).
 
-``gymnasium.make("ltlcert/Car-v0")`` (after ``import ltlcert.envs.gym``) gives example 1 of the
-paper; pass ``task=`` (a :class:`~ltlcert.envs.task.Task`) for any other.
+``gymnasium.make("ltlcert/Car-v0")`` gives example 1 of the paper; ``config=`` (an
+:class:`~ltlcert.config.ExperimentConfig` or the path of a TOML/JSON config) any experiment,
+with its episode length, ``q_init``, ``end_on_acceptance``, ``on_regress`` and
+``distance_from``; ``task=`` a :class:`~ltlcert.envs.task.Task` built by hand. Keyword
+arguments override the config's values. ``gymnasium.make_vec("ltlcert/Car-v0",
+num_envs=N, vectorization_mode="vector_entry_point")`` gives the vector env (one numpy
+step for all N cars: ~190,000 env-steps/s at N = 64 against ~4,800 for the scalar env, on
+the shared 2-core machine). An installed wheel registers the id when gymnasium
+is imported (:mod:`ltlcert._gym_plugin`); otherwise ``import ltlcert.envs.gym`` does.
 """
 
 from __future__ import annotations
 
+import os
+from typing import Any
 
 import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
-from ltlcert.envs.car import as_action_array
+from ltlcert._gym_plugin import ENV_ID, register_envs
+from ltlcert.envs.car import DT, as_action_array
 from ltlcert.envs.product_env import Q_INIT_STRATEGIES, ProductEnv, _numbers
 from ltlcert.envs.task import Task, make_task
 from ltlcert.envs.workspace import Workspace
 from ltlcert.errors import EnvError
 
-__all__ = ["LtlcertCarEnv", "example1_task", "ENV_ID"]
+__all__ = ["LtlcertCarEnv", "LtlcertCarVectorEnv", "example1_task", "env_settings",
+           "ENV_ID", "RENDER_MODES"]
 
-ENV_ID = "ltlcert/Car-v0"
+RENDER_MODES = ("rgb_array",)
+#: The scalar env's defaults without a config (the paper's example 1 and Algorithm 2).
+_DEFAULTS = {"q_init": "uniform", "max_steps": 200, "distance_from": "s",
+             "end_on_acceptance": True, "on_regress": "ignore"}
+_INFO_KEYS = ("accepting", "q", "v", "label", "marked", "trap", "round", "regress",
+              "distance")
 
 
 def example1_task() -> Task:
     """Example 1 of the paper: F(a & F b), a = [-3.5,-2]², b = [2,3.5]², r_g = 50, r_n = -0.1."""
     ws = Workspace((-5, 5, -5, 5), {"a": (-3.5, -2, -3.5, -2), "b": (2, 3.5, 2, 3.5)})
     return make_task("F(a & F b)", ws, r_g=50.0, r_n=-0.1, r_d=-10.0)
+
+
+def env_settings(task: Task | None, config: Any, **given: Any) -> tuple[Task, dict[str, Any]]:
+    """The task and the ProductEnv settings of an env made with ``task=`` or ``config=``
+    (neither: example 1); ``given`` values that are not None override the config's."""
+    if task is not None and config is not None:
+        raise EnvError("pass task= or config=, not both")
+    if config is None:
+        base = dict(_DEFAULTS)
+        task = example1_task() if task is None else task
+    else:
+        from ltlcert.config import ExperimentConfig, build_task, load_config
+
+        cfg = load_config(config) if isinstance(config, (str, os.PathLike)) else config
+        if not isinstance(cfg, ExperimentConfig):
+            raise EnvError(f"config= must be an ExperimentConfig or the path of a config "
+                           f"file, got {type(config).__name__}")
+        q_init = given.get("q_init") or cfg.episode.q_init
+        base = {"q_init": q_init, "max_steps": cfg.episode.steps_for(q_init),
+                "distance_from": cfg.reward.distance_from,
+                "end_on_acceptance": cfg.episode.end_on_acceptance,
+                "on_regress": cfg.episode.on_regress}
+        task = build_task(cfg)
+    unknown = set(given) - set(base)
+    if unknown:
+        raise EnvError(f"unknown env argument(s) {sorted(unknown)}")
+    return task, {k: base[k] if given.get(k) is None else given[k] for k in base}
+
+
+def _check_render_mode(render_mode: str | None) -> str | None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise EnvError(f"render_mode must be None or one of {RENDER_MODES}, got "
+                       f"{render_mode!r}")
+    return render_mode
+
+
+def _observation_space(env: ProductEnv) -> spaces.Box:
+    b = env.task.workspace.bounds
+    n, m = env.n_q, env.m
+    low = np.concatenate([[b.xmin, b.ymin, -1, -1], np.zeros(n + m)]).astype(np.float32)
+    high = np.concatenate([[b.xmax, b.ymax, 1, 1], np.ones(n + m)]).astype(np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
 
 
 class LtlcertCarEnv(gymnasium.Env):
@@ -45,31 +107,35 @@ class LtlcertCarEnv(gymnasium.Env):
                   ``options={"state": (3,), "q": int}`` overrides
     End           terminated when q enters a trap, or (``end_on_acceptance``, default
                   True: the paper's Algorithm 2) on the step that completes an
-                  acceptance round (every acceptance set visited once); truncated after
+                  acceptance round (every acceptance set visited once), or on a
+                  regression edge with ``on_regress="trap"``; truncated after
                   ``max_steps`` steps (default 200)
+    Render        ``render_mode="rgb_array"``: (256, 256, 3) uint8, regions and the car
     ============  =======================================================================
 
-    ``info`` after a step: ``accepting`` (an accepting edge was taken), ``q``, ``v``,
+    With ``config=``, ``q_init``, ``max_steps`` (``episode.steps_for(q_init)``),
+    ``end_on_acceptance``, ``on_regress`` and ``distance_from`` come from the config unless
+    given. ``info`` after a step: ``accepting`` (an accepting edge was taken), ``q``, ``v``,
     ``label``, ``marked``, ``trap``, ``round`` (an acceptance round was completed),
-    ``distance``. All randomness comes from
+    ``regress`` (a regression edge), ``distance``. All randomness comes from
     ``self.np_random`` (seeded by ``reset(seed=...)``).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1 / DT)}
 
-    def __init__(self, task: Task | None = None, *, q_init: str = "uniform",
-                 max_steps: int = 200, distance_from: str = "s",
-                 end_on_acceptance: bool = True):
-        self.task = example1_task() if task is None else task
-        self._env = ProductEnv(self.task, 1, q_init=q_init, max_steps=max_steps,
-                               distance_from=distance_from, auto_reset=False,
-                               end_on_acceptance=end_on_acceptance)
-        self.q_init = q_init
-        b = self.task.workspace.bounds
-        n, m = self._env.n_q, self._env.m
-        low = np.concatenate([[b.xmin, b.ymin, -1, -1], np.zeros(n + m)]).astype(np.float32)
-        high = np.concatenate([[b.xmax, b.ymax, 1, 1], np.ones(n + m)]).astype(np.float32)
-        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+    def __init__(self, task: Task | None = None, *, config: Any = None,
+                 q_init: str | None = None, max_steps: int | None = None,
+                 distance_from: str | None = None, end_on_acceptance: bool | None = None,
+                 on_regress: str | None = None, render_mode: str | None = None):
+        self.task, kw = env_settings(task, config, q_init=q_init, max_steps=max_steps,
+                                     distance_from=distance_from,
+                                     end_on_acceptance=end_on_acceptance,
+                                     on_regress=on_regress)
+        self.render_mode = _check_render_mode(render_mode)
+        self._env = ProductEnv(self.task, 1, auto_reset=False, **kw)
+        self.q_init = kw["q_init"]
+        self.metadata = {**self.metadata, "render_fps": round(1 / self.task.dt)}
+        self.observation_space = _observation_space(self._env)
         self.action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -97,9 +163,16 @@ class LtlcertCarEnv(gymnasium.Env):
     def step(self, action):
         a = as_action_array(action, (2,)).reshape(1, 2)
         obs, r, term, trunc, info = self._env.step(a)
-        out = {k: info[k][0].item() for k in
-               ("accepting", "q", "v", "label", "marked", "trap", "round", "distance")}
+        out = {k: info[k][0].item() for k in _INFO_KEYS}
         return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
+
+    def render(self) -> np.ndarray | None:
+        """``render_mode="rgb_array"``: (256, 256, 3) uint8, the workspace and the car."""
+        if self.render_mode is None:
+            return None
+        from ltlcert.envs.render import render_frame
+
+        return render_frame(self.task.workspace, self._env.state)
 
     def epsilon_options(self) -> tuple[np.ndarray, np.ndarray]:
         """(q_target (K,), obs_alt (K, obs_dim)): the available ε-jumps (DESIGN.md §3)."""
@@ -111,9 +184,92 @@ class LtlcertCarEnv(gymnasium.Env):
         return self._env.apply_epsilon([0], [q_target])[0]
 
 
+class LtlcertCarVectorEnv(VectorEnv):
+    """N cars in the product with the annotated LDBA, stepped together by one
+    :class:`~ltlcert.envs.product_env.ProductEnv` (no Python loop over the cars).
+
+    Spaces, reward and episode ends are those of :class:`LtlcertCarEnv`, batched:
+    observations (N, 4 + n + m) float32, actions (N, 2) in [-1, 1]² (anything else:
+    ``EnvError``), rewards (N,) float64. Episode starts come from ProductEnv's counter-based
+    streams (seed, car, episode): car i sees the same starts whatever N is, so a vector env
+    with the seed of ``ltlcert train`` replays its environment streams.
+
+    **Autoreset: SAME_STEP** (``metadata["autoreset_mode"]``, gymnasium's
+    ``AutoresetMode.SAME_STEP``): a car whose episode ends (terminated: a trap, an
+    acceptance round with ``end_on_acceptance``, a regression with ``on_regress="trap"``;
+    truncated: ``max_steps``) is reset within the same ``step``; the returned observation is
+    its new start, ``infos["final_obs"][i]`` (with mask ``infos["_final_obs"]``) its last
+    observation, ``infos["final_info"]`` that step's info (mask ``"_final_info"``). This is
+    ProductEnv's own order, and what SB3's VecEnv expects.
+
+    ``infos`` after a step: ``accepting``, ``q``, ``v``, ``label``, ``marked``, ``trap``,
+    ``round``, ``regress``, ``distance`` ((N,) arrays, each with an all-True ``_key`` mask)
+    describe the transition just taken; ``q``/``v`` after ``reset`` the starts.
+    ``reset(seed=s)`` restarts every stream; ``reset()`` moves every car to its next
+    episode (the first reset without a seed draws one from ``self.np_random``).
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1 / DT),
+                "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int = 1, task: Task | None = None, *, config: Any = None,
+                 q_init: str | None = None, max_steps: int | None = None,
+                 distance_from: str | None = None, end_on_acceptance: bool | None = None,
+                 on_regress: str | None = None, render_mode: str | None = None):
+        self.task, kw = env_settings(task, config, q_init=q_init, max_steps=max_steps,
+                                     distance_from=distance_from,
+                                     end_on_acceptance=end_on_acceptance,
+                                     on_regress=on_regress)
+        self.render_mode = _check_render_mode(render_mode)
+        self._env = ProductEnv(self.task, num_envs, auto_reset=True, **kw)
+        self.num_envs = self._env.n_envs
+        self.q_init = kw["q_init"]
+        self.metadata = {**self.metadata, "render_fps": round(1 / self.task.dt)}
+        self.single_observation_space = _observation_space(self._env)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._seeded = False
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if options:
+            raise EnvError(f"LtlcertCarVectorEnv.reset takes no options, got "
+                           f"{sorted(options)}; use ProductEnv.reset for given starts")
+        if seed is None and not self._seeded:
+            seed = int(self.np_random.integers(2 ** 63))
+        self._seeded = True
+        obs = self._env.reset(seed)
+        return obs, {"q": self._env.q.copy(), "v": self._env.v.copy()}
+
+    def step(self, actions):
+        a = as_action_array(actions, (self.num_envs, 2))
+        obs, reward, terminated, truncated, info = self._env.step(a)
+        ones = np.ones(self.num_envs, dtype=bool)
+        infos: dict[str, Any] = {}
+        for k in _INFO_KEYS:
+            infos[k], infos["_" + k] = info[k], ones
+        done = terminated | truncated
+        if done.any():
+            final = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final[i] = info["final_obs"][i]
+            infos["final_obs"], infos["_final_obs"] = final, done
+            infos["final_info"] = {k: infos[k] for k in _INFO_KEYS}
+            infos["_final_info"] = done
+        return obs, reward, terminated, truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """``render_mode="rgb_array"``: one (256, 256, 3) uint8 frame per car."""
+        if self.render_mode is None:
+            return None
+        from ltlcert.envs.render import render_frame
+
+        return tuple(render_frame(self.task.workspace, s[None]) for s in self._env.state)
+
+
 def _register() -> None:
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="ltlcert.envs.gym:LtlcertCarEnv")
+    register_envs(gymnasium.envs.registration)
 
 
 _register()
