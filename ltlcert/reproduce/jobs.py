@@ -30,7 +30,7 @@ from ltlcert.errors import ConfigError
 
 __all__ = ["Plan", "Job", "build_jobs", "PAPER_SUCCESS", "PAPER_CONFIGS", "METHODS",
            "resolve_config", "QUICK_LABEL", "quick_plan", "run_name", "topological",
-           "seed_groups"]
+           "seed_groups", "config_dirs"]
 
 METHODS = ("fixed", "uniform")
 #: Success rates of the paper (30 initial states): standard method (fixed q_0) and ours.
@@ -52,14 +52,22 @@ def _repo_root() -> Path:
     return Path(__file__).resolve().parents[2]
 
 
+def config_dirs() -> tuple[Path, ...]:
+    """Where config stems are looked up, in order: ``./experiments``, the source tree's
+    ``experiments/`` (a checkout or an editable install), and the configs that a wheel
+    installs as ``ltlcert/experiments/`` (setup.py copies ``experiments/*.toml`` there)."""
+    return (Path.cwd() / "experiments", _repo_root() / "experiments",
+            Path(__file__).resolve().parents[1] / "experiments")
+
+
 def resolve_config(name: str) -> Path:
     """A config path from a path or a stem (``example1`` → ``experiments/example1.toml``,
-    looked up in the current directory, then in the source tree)."""
+    looked up in :func:`config_dirs`)."""
     p = Path(name)
     if p.suffix in (".toml", ".json") and p.exists():
         return p.resolve()
-    for base in (Path.cwd(), _repo_root()):
-        cand = base / "experiments" / f"{name}.toml"
+    for base in config_dirs():
+        cand = base / f"{name}.toml"
         if cand.exists():
             return cand.resolve()
     raise ConfigError(f"config {name!r}: no such file, and no experiments/{name}.toml; give a "
