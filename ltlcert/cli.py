@@ -15,6 +15,7 @@ import pkgutil
 import sys
 
 from ltlcert import __version__
+from ltlcert.commands._text import plain_help
 from ltlcert.errors import LtlcertError
 
 __all__ = ["main", "build_parser"]
@@ -28,10 +29,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Motion planning with LTL goals whose results can be checked.",
     )
     parser.add_argument("--version", action="version", version=f"ltlcert {__version__}")
-    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True,
+                                       help="one of these; ltlcert COMMAND --help for its "
+                                            "arguments")
     for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda m: m.name):
         if not info.name.startswith("_"):
             importlib.import_module(f"ltlcert.commands.{info.name}").register(subparsers)
+    plain_help(parser)    # the descriptions are module docstrings: no ``markup`` in --help
     return parser
 
 

@@ -26,7 +26,22 @@ from ltlcert.errors import ConfigError, DirectoryLockedError
 
 __all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "publish_mode",
            "output_dir", "git_commit", "run_metadata", "cpu_model", "locked_dir",
-           "remove_temp_files", "LOCK_NAME"]
+           "remove_temp_files", "LOCK_NAME", "SCHEMAS", "with_schema"]
+
+#: The JSON outputs of ltlcert and the version of each one's layout (docs/schemas.md). A
+#: version goes up when a field is renamed, removed or changes meaning, not when one is added.
+SCHEMAS = {
+    "run_config": 1,      # RUN_DIR/config.json (ltlcert train)
+    "evaluation": 1,      # RUN_DIR/evaluation.json, ltlcert evaluate --json
+    "audit": 1,           # audit_<name>.json, ltlcert audit --json
+    "crossval": 1,        # crossval.json, ltlcert crossval --json
+    "abstraction": 1,     # ltlcert abstract --json
+    "mdp_values": 1,      # ltlcert mdp pmax|discounted --json
+    "automaton": 1,       # ltlcert translate --format json
+    "summary": 1,         # ltlcert reproduce: summary.json
+    "reproduce_run": 1,   # ltlcert reproduce: run.json
+    "counterexample": 1,  # python -m ltlcert.certify.search: ce<k>.json
+}
 
 #: The lock file of an output directory (see :func:`locked_dir`).
 LOCK_NAME = ".ltlcert.lock"
@@ -52,6 +67,15 @@ def atomic_file(path: str | os.PathLike) -> Iterator[Path]:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def with_schema(kind: str, data: Any) -> dict[str, Any]:
+    """``data`` (a mapping) with ``"schema": "ltlcert.<kind>/<version>"`` as its first key,
+    the version from :data:`SCHEMAS` — every JSON output of ltlcert goes through this."""
+    if kind not in SCHEMAS:
+        raise KeyError(f"unknown JSON output kind {kind!r}; add it to SCHEMAS")
+    return {"schema": f"ltlcert.{kind}/{SCHEMAS[kind]}",
+            **{k: v for k, v in dict(data).items() if k != "schema"}}
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:

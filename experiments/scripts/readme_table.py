@@ -30,6 +30,8 @@ HEADER = ["config", "method", "paper", "30 states: mean ± std (per seed) [poole
 def rows(summary: dict) -> list[list[str]]:
     out = []
     for stem, by in summary.items():
+        if stem == "schema":          # the layout's version (docs/schemas.md), no config
+            continue
         for method in ("fixed", "uniform"):
             e = by[method]
             if not e.get("seeds"):

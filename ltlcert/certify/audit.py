@@ -183,11 +183,13 @@ def _pmax_values(prod: ProductMDP) -> np.ndarray:
     return np.asarray(pmax(prod.mdp, prod.ldba, product_mdp=prod).product_values, float)
 
 
-def write_json(data: dict, path: str | os.PathLike, experiment: dict | None = None) -> Path:
+def write_json(data: dict, path: str | os.PathLike, experiment: dict | None = None,
+               kind: str = "audit") -> Path:
     """Write ``data`` (minus private keys) atomically as JSON, with the metadata a training
     run records (``run_metadata()``: versions, git commit, platform) and, if given, the full
-    experiment config ``experiment`` (``cfg.to_dict()``) under ``"experiment"``."""
-    from ltlcert.outputs import atomic_write_text, output_dir, run_metadata
+    experiment config ``experiment`` (``cfg.to_dict()``) under ``"experiment"``; ``kind``
+    names its schema (``ltlcert.outputs.SCHEMAS``)."""
+    from ltlcert.outputs import atomic_write_text, output_dir, run_metadata, with_schema
 
     path = Path(path)
     output_dir(path.parent, "output directory")
@@ -195,7 +197,8 @@ def write_json(data: dict, path: str | os.PathLike, experiment: dict | None = No
     if experiment is not None:
         clean["experiment"] = experiment
     clean.update(run_metadata())
-    atomic_write_text(path, json.dumps(clean, indent=1, default=_json_default) + "\n")
+    atomic_write_text(path, json.dumps(with_schema(kind, clean), indent=1,
+                                       default=_json_default) + "\n")
     return path
 
 

@@ -145,7 +145,8 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
             for seed, ok, q in zip(seeds, success, critic)]}
         maps[name] = (success[0], pmax[x0], p_star[x0], ctrl, critic[0], exact)
     out["figure"] = str(_figure(maps["map"], map_size, task, dest / "crossval.png", out))
-    write_json(out, dest / "crossval.json", meta["experiment"])   # standalone: full config
+    write_json(out, dest / "crossval.json", meta["experiment"],   # standalone: full config
+               kind="crossval")
     return out
 
 

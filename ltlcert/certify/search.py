@@ -28,7 +28,7 @@ from ltlcert.certify.hypotheses import check_product
 from ltlcert.certify.reward import shaped_reward
 from ltlcert.errors import ModelError
 from ltlcert.mdp.model import FiniteMDP
-from ltlcert.outputs import atomic_write_text
+from ltlcert.outputs import atomic_write_text, with_schema
 
 __all__ = ["FORMULAS", "random_case", "fails_always", "shrink", "search", "replay"]
 
@@ -166,7 +166,7 @@ def _save(case: dict, out: Path, k: int) -> None:
     case["reproduce"] = f"python -m ltlcert.certify.search --replay {path}"
     case["drn"] = str(out / f"{name}.drn")
     write_drn(_mdp(case), out / f"{name}.drn")
-    atomic_write_text(path, json.dumps(case, indent=1))
+    atomic_write_text(path, json.dumps(with_schema("counterexample", case), indent=1))
 
 
 def replay(path: str | os.PathLike) -> dict:

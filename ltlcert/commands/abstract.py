@@ -54,7 +54,9 @@ def run(args) -> int:
         write_drn(ab.mdp, args.out)
         summary["drn"] = args.out
     if args.json:
-        print(json.dumps(summary))
+        from ltlcert.outputs import with_schema
+
+        print(json.dumps(with_schema("abstraction", summary)))
     else:
         print(f"{summary['states']} states, {summary['choices']} choices, "
               f"{summary['transitions']} transitions in {summary['time_s']} s"

@@ -41,7 +41,9 @@ def register(subparsers) -> None:
     p.add_argument("--grid", default="24x24x12", metavar="NXxNYxNT", help="cells (24x24x12)")
     p.add_argument("--hold", type=int, default=4, help="Δt steps per abstract step (4)")
     p.add_argument("--samples", type=int, default=8, help="sample points per cell (8)")
-    p.add_argument("--trap-semantics", choices=("terminate", "absorb"), default="terminate")
+    p.add_argument("--trap-semantics", choices=("terminate", "absorb"), default="terminate",
+                   help="terminate: entering a trap pays r_d once and ends the run (Algorithm "
+                        "2, the training env); absorb: trap states keep paying r_d")
     p.add_argument("--out-dir", default=None, help="write audit_<name>.json/.png here")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -54,7 +56,9 @@ def run(args) -> int:
     res = (_audit_example if args.example else _audit_config)(args, gammas, r_gs)
     res.pop("_maps", None)
     if args.json:
-        print(json.dumps(res, default=str))
+        from ltlcert.outputs import with_schema
+
+        print(json.dumps(with_schema("audit", res), default=str))
     else:
         _print(res)
     return 0
@@ -96,14 +100,19 @@ def _audit_config(args, gammas: list[float], r_gs: list[float] | None) -> dict:
 
 
 def _print(res: dict) -> None:
+    from ltlcert.commands._text import cell, table
+
     a = res["automaton"]
     print(f"{res['name']}: {res['states']} product states, {res['satisfiable']} satisfiable")
-    print(f"  H_A={a['H_A']}  H_P={res['H_P']}  Proposition P={a['proposition_P']}  "
-          f"H_C fails at {res['H_C_fails_at']} states; constants {res['constants']}")
-    for b in res["bounds"]:
-        print(f"  r_g={b['r_g']:g}: proof bound γ* ≤ {b['gamma_star_bound']}, "
-              f"r_g* = {b['rg_star_bound']}; empirical γ* = "
-              f"{res['gamma_star_empirical'][str(b['r_g'])]}")
-    for r in res["sweep"]:
-        print(f"  r_g={r['r_g']:g} γ={r['gamma']:g}: fail {r['fail_all']} "
-              f"(initial {r['fail_initial']}), max gap {r.get('max_gap', float('nan')):.3g}")
+    print(f"  hypotheses: H_A {cell(a['H_A'])}, H_P {cell(res['H_P'])}, Proposition P "
+          f"{cell(a['proposition_P'])}; H_C fails at {res['H_C_fails_at']} states")
+    print("  constants: " + ", ".join(f"{k} = {cell(v)}" for k, v in res["constants"].items()))
+    print("\n  Bounds of the proof and the empirical γ* (the least γ of the sweep from which "
+          "π* never fails)")
+    print(table(["r_g", "proof: γ* ≤", "proof: r_g >", "empirical γ*"],
+                [[cell(b["r_g"]), b["gamma_star_bound"], b["rg_star_bound"],
+                  res["gamma_star_empirical"][str(b["r_g"])]] for b in res["bounds"]]))
+    print("\n  Sweep: states where π* fails to satisfy φ although Pmax > 0")
+    print(table(["r_g", "γ", "π* fails", "of them initial", "max Pmax − P_π*"],
+                [[cell(r["r_g"]), r["gamma"], r["fail_all"], r["fail_initial"],
+                  r.get("max_gap")] for r in res["sweep"]]))

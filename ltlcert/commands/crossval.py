@@ -20,11 +20,13 @@ def register(subparsers) -> None:
     p.add_argument("--grid", default="40x40x24", metavar="NXxNYxNT",
                    help="abstraction grid (40x40x24; coarser grids make π* a poor controller "
                         "of the car around small regions)")
-    p.add_argument("--hold", type=int, default=4)
+    p.add_argument("--hold", type=int, default=4,
+                   help="Δt steps an abstract action is held (4), as in ltlcert abstract")
     p.add_argument("--map-size", type=int, default=12, help="k×k start positions for maps")
     p.add_argument("--horizon", type=int, default=None, help="closed-loop steps (config)")
     p.add_argument("--out-dir", default=None, help="where to write (the run directory)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true",
+                   help="print the result as one JSON object (docs/schemas.md)")
     p.set_defaults(func=run)
 
 
@@ -36,7 +38,9 @@ def run(args) -> int:
     res = crossval(args.run_dir, grid=(g.nx, g.ny, g.nt), hold=args.hold,
                    map_size=args.map_size, out_dir=args.out_dir, horizon=args.horizon)
     if args.json:
-        print(json.dumps(res))
+        from ltlcert.outputs import with_schema
+
+        print(json.dumps(with_schema("crossval", res)))
     else:
         for name, row in res["sets"].items():
             print(name, json.dumps(row))

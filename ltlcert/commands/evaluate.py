@@ -51,7 +51,7 @@ def _evaluate(args) -> int:
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.errors import ConfigError
     from ltlcert.rl.evaluate import evaluate
-    from ltlcert.outputs import atomic_write_text
+    from ltlcert.outputs import atomic_write_text, with_schema
     from ltlcert.rl.train import load_agent
 
     agent, meta = load_agent(args.run_dir)
@@ -63,8 +63,8 @@ def _evaluate(args) -> int:
     h = ev.horizon if args.horizon is None else args.horizon
     seeds = [meta["seed"] + k for k in range(meta["n_seeds"])]
     res = evaluate(agent, build_task(cfg), n_initial=n, horizon=h, seed=ev.seed, seeds=seeds)
-    out = {"run_dir": str(args.run_dir), "method": meta["method"], "steps": meta["steps"],
-           **res.summary()}
+    out = with_schema("evaluation", {"run_dir": str(args.run_dir), "method": meta["method"],
+                                     "steps": meta["steps"], **res.summary()})
     if not args.no_write:
         atomic_write_text(Path(args.run_dir) / "evaluation.json",
                           json.dumps(out, indent=2) + "\n")

@@ -22,7 +22,9 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser("mdp", help="solve a finite MDP given as a Storm DRN file",
                                    description=__doc__,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = parser.add_subparsers(dest="mdp_command", metavar="QUERY", required=True)
+    sub = parser.add_subparsers(dest="mdp_command", metavar="QUERY", required=True,
+                                help="what to compute; ltlcert mdp QUERY --help for its "
+                                     "arguments")
     p = sub.add_parser("pmax", help="maximal probability of satisfying an LTL formula")
     p.add_argument("file", help="model in Storm's DRN format")
     p.add_argument("--ltl", required=True, help="LTL formula in Spot syntax, e.g. 'F(a & F b)'")
@@ -52,7 +54,9 @@ def _emit(args, mdp, values: np.ndarray, extra: dict) -> int:
     record = {"states": mdp.n_states, "choices": mdp.n_choices, "values": values.tolist(),
               "initial_state": s0, "initial_value": float(values[s0]), **extra}
     if args.json:
-        print(json.dumps(record))
+        from ltlcert.outputs import with_schema
+
+        print(json.dumps(with_schema("mdp_values", {"query": args.mdp_command, **record})))
         return 0
     print(f"{args.file}: {mdp.n_states} states, {mdp.n_choices} choices")
     for key, value in extra.items():

@@ -66,7 +66,9 @@ def render(aut, fmt: str, annotation=None, *, keep_epsilon: bool = False) -> str
     if fmt == "json":
         from ltlcert.automata.text import to_json
 
-        return json.dumps(to_json(aut, annotation), indent=2)
+        from ltlcert.outputs import with_schema
+
+        return json.dumps(with_schema("automaton", to_json(aut, annotation)), indent=2)
     from ltlcert.automata.text import to_text
 
     return to_text(aut, annotation)

@@ -27,7 +27,7 @@ from ltlcert.reproduce.jobs import METHODS, PAPER_SUCCESS, QUICK_LABEL, Job
 from ltlcert.reproduce.runner import is_done, load_result
 from ltlcert.reproduce.stats import (clopper_pearson, mean_std, newcombe_difference,
                                      welch_difference)
-from ltlcert.outputs import atomic_write_text
+from ltlcert.outputs import atomic_write_text, with_schema
 
 __all__ = ["summarize", "finished_ids", "finished_evaluations", "markdown_tables", "write_report", "format_table",
            "console_table", "run_label"]
@@ -311,12 +311,15 @@ def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, 
     if (out / "summary.json").exists() and not any(
             e["seeds"] for by in summary.values() for e in by.values()):
         return summary   # nothing evaluated yet: keep the report that is there
-    atomic_write_text(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True,
-                                                  allow_nan=True) + "\n")
+    # "schema" sits beside the config stems: it is no config name (a stem is a file name).
+    atomic_write_text(out / "summary.json", json.dumps(with_schema("summary", summary),
+                                                       indent=1, sort_keys=True,
+                                                       allow_nan=True) + "\n")
     atomic_write_text(out / "tables.md", f"# Reproduction of the paper's Tables\n\n"
                  f"Command: `{meta.get('command', '')}`  \ncommit: `{meta.get('git_commit')}`"
                  f"\n\n" + markdown_tables(summary, meta.get("label")))
-    atomic_write_text(out / "run.json", json.dumps(dict(meta), indent=1, sort_keys=True) + "\n")
+    atomic_write_text(out / "run.json", json.dumps(with_schema("reproduce_run", meta),
+                                                   indent=1, sort_keys=True) + "\n")
     paths = [out / "summary.json", out / "tables.md", out / "run.json"]
     if figures:
         from ltlcert.reproduce.figures import write_figures

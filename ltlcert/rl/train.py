@@ -65,7 +65,8 @@ import torch
 
 from ltlcert.config import build_task, check_seed_range
 from ltlcert.errors import ConfigError, TrainingError
-from ltlcert.outputs import atomic_file, atomic_write_text, locked_dir, run_metadata
+from ltlcert.outputs import (atomic_file, atomic_write_text, locked_dir, run_metadata,
+                             with_schema)
 from ltlcert.rl.buffer import ReplayBuffer
 from ltlcert.rl.ddpg import DDPG, DDPGConfig, ExplorationNoise
 from ltlcert.rl.epsilon import choose_epsilon_jumps
@@ -248,7 +249,8 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
         elif not resume:
             _discard_old_run(run_dir)
         atomic_write_text(run_dir / "config.json",
-                          json.dumps({**meta, **run_metadata()}, indent=2) + "\n")
+                          json.dumps(with_schema("run_config", {**meta, **run_metadata()}),
+                                     indent=2) + "\n")
 
         save = lambda: _save(ckpt, run_dir, agent, buffer, env, rng, gen, noise, loop)  # noqa
         bar = _progress(progress, steps, loop.t)

@@ -39,6 +39,8 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
     assert text.count("QUICK RUN — reduced budget, not the paper's numbers") == 2
     assert "example2        uniform" in text and "0 failed" in text
     s = json.loads((out / "summary.json").read_text())
+    assert s["schema"] == "ltlcert.summary/1"
+    assert json.loads((out / "run.json").read_text())["schema"] == "ltlcert.reproduce_run/1"
     e = s["example2"]["fixed"]
     assert e["quick"] is True and e["label"].startswith("QUICK RUN")
     assert e["seeds"] == 1 and e["steps"] == 250 and e["episode_steps"] == 600

@@ -251,13 +251,15 @@ def test_evaluate_with_writes_takes_the_lock(tmp_path, reference, capsys):
         assert not (d / "evaluation.json").exists()
         assert main(["evaluate", str(d), "--initial-states", "2", "--horizon", "4",
                      "--no-write", "--json"]) == 0               # reading needs no lock
-        assert json.loads(capsys.readouterr().out)["pooled"]["n"] == 2
+        printed = json.loads(capsys.readouterr().out)
+        assert printed["pooled"]["n"] == 2 and printed["schema"] == "ltlcert.evaluation/1"
         assert not (d / "evaluation.json").exists()
     finally:
         holder.kill()
         holder.wait()
     assert main(["evaluate", str(d), "--initial-states", "2", "--horizon", "4"]) == 0
-    assert (d / "evaluation.json").exists()
+    assert json.loads((d / "evaluation.json").read_text())["schema"] == "ltlcert.evaluation/1"
+    assert json.loads((d / "config.json").read_text())["schema"] == "ltlcert.run_config/1"
 
 
 def test_reproduce_locks_its_work_directory(tmp_path, capsys):
