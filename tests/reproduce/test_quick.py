@@ -31,7 +31,7 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
         os.umask(umask)
     text = capsys.readouterr().out
     assert len(saved) == 3 and all(n.startswith(".") and ".tmp" in n for n in saved)
-    assert not list(out.glob(".*"))
+    assert [p.name for p in out.glob(".*")] == [".ltlcert.lock"]     # no temp file left
     for p in [*out.iterdir(), *(work / "jobs").rglob("*.json")]:
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p      # not mkstemp's 0600
     assert (f"wrote into {out}: summary.json, tables.md, run.json, figure1_trajectories.png, "
