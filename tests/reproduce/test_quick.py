@@ -77,7 +77,7 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
 def _stable(summary):
     """Without the git commit (other work may be committed between the two runs)."""
     return {c: {m: {k: v for k, v in e.items() if k != "git_commit"} for m, e in by.items()}
-            for c, by in summary.items()}
+            for c, by in summary.items() if c != "schema"}
 
 
 def test_dry_run_lists_the_graph(tmp_path, capsys):

@@ -61,7 +61,7 @@ def test_killed_reproduction_resumes_to_the_same_summary(tmp_path):
 def _stable(summary):
     """Without the git commit (other work may be committed between the runs)."""
     return {c: {m: {k: v for k, v in e.items() if k != "git_commit"} for m, e in by.items()}
-            for c, by in summary.items()}
+            for c, by in summary.items() if c != "schema"}
 
 
 def test_satisfiable_mask_against_a_hand_answer():
