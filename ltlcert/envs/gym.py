@@ -8,8 +8,7 @@ with its episode length, ``q_init``, ``end_on_acceptance``, ``on_regress`` and
 ``distance_from``; ``task=`` a :class:`~ltlcert.envs.task.Task` built by hand. Keyword
 arguments override the config's values. ``gymnasium.make_vec("ltlcert/Car-v0",
 num_envs=N, vectorization_mode="vector_entry_point")`` gives the vector env (one numpy
-step for all N cars: ~190,000 env-steps/s at N = 64 against ~4,800 for the scalar env, on
-the shared 2-core machine). An installed wheel registers the id when gymnasium
+step for all N cars: ~40× the env-steps/s of the scalar env at N = 64). An installed wheel registers the id when gymnasium
 is imported (:mod:`ltlcert._gym_plugin`); otherwise ``import ltlcert.envs.gym`` does.
 """
 
