@@ -118,14 +118,15 @@ def output_dir(path: str | os.PathLike, what: str, create: bool = True) -> Path:
     return p
 
 
-#: Directories this process holds locks on: real path → (fd, depth), so that a nested
-#: ``locked_dir`` of the same directory (``reproduce`` running a job inline) does not
-#: deadlock against itself — flock locks belong to an open file, not to a process.
-_HELD: dict[str, list[int]] = {}
+#: Real paths of the directories this process holds locks on, so that a nested
+#: ``locked_dir`` of the same directory is a no-op instead of refusing its own process —
+#: flock locks belong to an open file, not to a process.
+_HELD: set[str] = set()
 
 
 @contextlib.contextmanager
-def locked_dir(path: str | os.PathLike, what: str = "directory") -> Iterator[Path]:
+def locked_dir(path: str | os.PathLike, what: str = "directory",
+               hint: str = "wait for it to finish, or use another directory") -> Iterator[Path]:
     """Create ``path`` (as :func:`output_dir`) and hold an exclusive lock on it while the
     block runs: ``fcntl.flock`` on ``path/.ltlcert.lock``, which records the holder's pid.
 
@@ -136,11 +137,7 @@ def locked_dir(path: str | os.PathLike, what: str = "directory") -> Iterator[Pat
     p = output_dir(path, what)
     key = os.path.realpath(p)
     if key in _HELD:
-        _HELD[key][1] += 1
-        try:
-            yield p
-        finally:
-            _HELD[key][1] -= 1
+        yield p
         return
     lock = p / LOCK_NAME
     try:
@@ -155,16 +152,16 @@ def locked_dir(path: str | os.PathLike, what: str = "directory") -> Iterator[Pat
         os.close(fd)
         raise DirectoryLockedError(
             f"{what} {p} is in use by another ltlcert process "
-            f"(pid {holder if holder is not None else 'unknown'}); wait for it to finish, "
-            f"or use another directory", str(p), holder) from None
+            f"(pid {holder if holder is not None else 'unknown'}); {hint}", str(p),
+            holder) from None
     try:
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         remove_temp_files(p)
-        _HELD[key] = [fd, 1]
+        _HELD.add(key)
         yield p
     finally:
-        _HELD.pop(key, None)
+        _HELD.discard(key)
         os.close(fd)       # releases the lock; the file stays (unlinking it would race)
 
 

@@ -43,7 +43,8 @@ def _run(args) -> int:
     # path that is no directory gets load_agent's error, not a new directory with a lock.
     if args.no_write or not Path(args.run_dir).is_dir():
         return _evaluate(args)
-    with locked_dir(args.run_dir, "run directory"):
+    with locked_dir(args.run_dir, "run directory",
+                    "wait for it to finish, or evaluate with --no-write"):
         return _evaluate(args)
 
 

@@ -5,8 +5,10 @@
 
 ``--seeds K`` trains K independent seeds S, S+1, …, S+K−1 at once in one process (batched
 networks; each seed keeps its own environment, replay buffer and one update per step). An
-existing checkpoint in DIR is resumed (same configuration required). ``--set`` overrides a
-config key, e.g. ``--set ddpg.hidden=[64,64]``.
+existing checkpoint in DIR is resumed (same configuration required; the checkpoint interval
+and the thread count may change). DIR is locked while training: a second train, or an
+evaluate that writes, on it is refused. ``--set`` overrides a config key, e.g.
+``--set ddpg.hidden=[64,64]``.
 """
 
 from __future__ import annotations

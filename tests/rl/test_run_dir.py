@@ -247,7 +247,8 @@ def test_evaluate_with_writes_takes_the_lock(tmp_path, reference, capsys):
     holder = _hold_lock(d)
     try:
         assert main(["evaluate", str(d), "--initial-states", "2", "--horizon", "4"]) == 2
-        assert f"(pid {holder.pid})" in capsys.readouterr().err
+        assert f"(pid {holder.pid}); wait for it to finish, or evaluate with --no-write" \
+            in capsys.readouterr().err
         assert not (d / "evaluation.json").exists()
         assert main(["evaluate", str(d), "--initial-states", "2", "--horizon", "4",
                      "--no-write", "--json"]) == 0               # reading needs no lock
