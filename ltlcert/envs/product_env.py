@@ -139,6 +139,13 @@ def _numbers(x, what: str, kinds: str) -> np.ndarray:
     return a
 
 
+def _count(x, what: str) -> int:
+    """A positive integer argument (not a bool, a float or a string)."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < 1:
+        raise EnvError(f"{what} must be an integer ≥ 1, got {x!r}")
+    return int(x)
+
+
 class ProductEnv:
     """N copies of the product MDP M × A_φ, stepped together (see the module docstring).
 
@@ -160,15 +167,12 @@ class ProductEnv:
                  max_steps: int = 200, seed: int = 0, distance_from: str = "s",
                  auto_reset: bool = True, end_on_acceptance: bool = False,
                  on_regress: str = "ignore"):
-        if int(n_envs) < 1:
-            raise EnvError(f"n_envs must be ≥ 1, got {n_envs}")
+        n_envs, max_steps = _count(n_envs, "n_envs"), _count(max_steps, "max_steps")
         if q_init not in Q_INIT_STRATEGIES:
             raise EnvError(f"unknown q_init strategy {q_init!r}; "
                            f"choose one of {sorted(Q_INIT_STRATEGIES)}")
         if distance_from not in ("s", "s_next"):
             raise EnvError(f"distance_from must be 's' or 's_next', got {distance_from!r}")
-        if int(max_steps) < 1:
-            raise EnvError(f"max_steps must be ≥ 1, got {max_steps}")
         if on_regress not in REGRESS_MODES:
             raise EnvError(f"on_regress must be one of {REGRESS_MODES}, got {on_regress!r}")
         self.task, self.n_envs = task, int(n_envs)
@@ -378,8 +382,8 @@ class ProductEnv:
 
     def apply_epsilon(self, env_idx: np.ndarray, q_target: np.ndarray) -> np.ndarray:
         """Take ε-edges q → q_target in the given envs (distinct indices); returns obs."""
-        env_idx = np.asarray(env_idx, dtype=np.int64).reshape(-1)
-        q_target = np.asarray(q_target, dtype=np.int64).reshape(-1)
+        env_idx = _numbers(env_idx, "env_idx", "iu").astype(np.int64).reshape(-1)
+        q_target = _numbers(q_target, "q_target", "iu").astype(np.int64).reshape(-1)
         if env_idx.shape != q_target.shape or len(np.unique(env_idx)) != len(env_idx):
             raise EnvError("apply_epsilon needs distinct env indices, one target each")
         if len(env_idx):

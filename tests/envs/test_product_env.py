@@ -431,3 +431,23 @@ def test_every_bad_action_is_an_env_error(hand, action, message):
     np.testing.assert_array_equal(env.state, state)     # nothing moved
     env.step(np.zeros((2, 2), np.float32))               # still usable; ints work too
     env.step(np.zeros((2, 2), np.int64))
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"n_envs": "4"}, "n_envs must be an integer ≥ 1, got '4'"),
+    ({"n_envs": 2.0}, "n_envs must be an integer"),
+    ({"max_steps": None}, "max_steps must be an integer"),
+    ({"max_steps": True}, "max_steps must be an integer")])
+def test_bad_constructor_arguments_are_env_errors(hand, kw, message):
+    ws, ann = hand("ex1")
+    task = Task("ex1", ann.ldba, ann, ws, 50.0, -0.1, -10.0)
+    with pytest.raises(EnvError, match=message):
+        ProductEnv(task, **{"n_envs": 2, **kw})
+
+
+def test_bad_epsilon_arguments_are_env_errors(hand):
+    env = make_env(hand, "fga", n=2)
+    with pytest.raises(EnvError, match="env_idx must be integers"):
+        env.apply_epsilon(["0"], [1])
+    with pytest.raises(EnvError, match="q_target must be integers"):
+        env.apply_epsilon([0], [None])
