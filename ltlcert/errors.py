@@ -19,6 +19,7 @@ __all__ = [
     "EnvError",
     "TrainingError",
     "ArchiveMismatchError",
+    "DirectoryLockedError",
 ]
 
 
@@ -104,3 +105,15 @@ class TrainingError(LtlcertError, RuntimeError):
 class ArchiveMismatchError(LtlcertError, RuntimeError):
     """A committed result does not reproduce: simulating a committed policy again gives
     another outcome than its committed record."""
+
+
+class DirectoryLockedError(LtlcertError):
+    """An output directory (a training run, a reproduction's work directory) is being
+    written by another ltlcert process; ``pid`` is that process (None if it is unknown)."""
+
+    def __init__(self, message: str, path: str | None = None, pid: int | None = None):
+        self.path, self.pid = path, pid
+        super().__init__(message)
+
+    def __reduce__(self):
+        return type(self), (str(self), self.path, self.pid)

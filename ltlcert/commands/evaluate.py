@@ -1,7 +1,7 @@
 """``ltlcert evaluate``: success rate of a trained run from fixed initial states.
 
     ltlcert evaluate RUN_OR_POLICY [--initial-states N] [--state-seed S] [--horizon H]
-                     [--records] [--json] [--out FILE]
+                     [--records] [--json] [--out FILE] [--no-write]
 
 RUN_OR_POLICY is a run directory of ltlcert train or a committed policy (a directory with
 policy.npz and config.json, e.g. experiments/results/archive/runs/RUN). Each seed of the run
@@ -13,8 +13,9 @@ transition within H; see ltlcert.rl.evaluate). Prints the rate and its 95% Clopp
 interval per seed and pooled; --records adds each state's record (success, first accepting
 step, trapped, final automaton state), which is what the archive of a reproduction holds
 (--state-seed = evaluation.seed + 1 and --initial-states 1000 give its large set). Writes
-RUN_DIR/evaluation.json for a run directory; a committed policy is never written into
-(use --out).
+RUN_DIR/evaluation.json for a run directory (not with --no-write; writing takes the
+run directory's lock, so while the run is being trained use --no-write); a committed policy
+is never written into (use --out).
 """
 
 from __future__ import annotations
@@ -44,15 +45,32 @@ def register(subparsers) -> None:
     p.add_argument("--horizon", type=int, default=None, help="closed-loop steps "
                    "(default: evaluation.horizon)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-write", action="store_true",
+                   help="do not write RUN_DIR/evaluation.json (and take no lock: works while "
+                        "the run is being trained)")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
+    from ltlcert.outputs import locked_dir
+
+    # evaluation.json goes into the run directory: one writer at a time, as for train. A
+    # path that is no directory gets load_agent's error, not a new directory with a lock; a
+    # committed policy (no checkpoint) is never written into.
+    run_dir = Path(args.run_dir)
+    if args.no_write or args.out or not (run_dir / "checkpoint.pt").is_file():
+        return _evaluate(args)
+    with locked_dir(run_dir, "run directory",
+                    "wait for it to finish, or evaluate with --no-write"):
+        return _evaluate(args)
+
+
+def _evaluate(args) -> int:
     from ltlcert.config import build_task, check_seed_range, config_from_dict
     from ltlcert.envs import initial_states
     from ltlcert.errors import ConfigError
+    from ltlcert.outputs import atomic_write_text, with_schema
     from ltlcert.rl.evaluate import EvalResult, evaluate
-    from ltlcert.outputs import atomic_write_text
     from ltlcert.rl.train import load_agent
 
     agent, meta = load_agent(args.run_dir)
@@ -70,13 +88,15 @@ def _run(args) -> int:
     res = EvalResult.stack([evaluate(agent.member(k), task, states=states, horizon=h,
                                      seeds=[meta["seed"] + k])
                             for k in range(agent.n_members)])
-    out = {"run_dir": str(args.run_dir), "method": meta["method"], "steps": meta["steps"],
-           "state_seed": state_seed, **res.summary()}
+    out = with_schema("evaluation", {"run_dir": str(args.run_dir), "method": meta["method"],
+                                     "steps": meta["steps"], "state_seed": state_seed,
+                                     **res.summary()})
     if args.records:
         out["records"] = [{"seed": s, **r} for s, r in zip(res.seeds, res.records())]
     run_dir = Path(args.run_dir)
     target = Path(args.out) if args.out else (
-        run_dir / "evaluation.json" if (run_dir / "checkpoint.pt").exists() else None)
+        run_dir / "evaluation.json" if (run_dir / "checkpoint.pt").is_file()
+        and not args.no_write else None)
     if target is not None:
         atomic_write_text(target, json.dumps(out, indent=2) + "\n")
     if args.json:

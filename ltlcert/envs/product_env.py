@@ -126,6 +126,26 @@ def hash_uniforms(seed: int, env: np.ndarray, episode: np.ndarray, n: int) -> np
     return (bits >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
 
 
+def _numbers(x, what: str, kinds: str) -> np.ndarray:
+    """``x`` as an array whose dtype kind is in ``kinds`` ("iu": integers, "iuf": real
+    numbers); EnvError for None, strings, booleans, ragged sequences."""
+    try:
+        a = np.asarray(x)
+    except (TypeError, ValueError):
+        a = np.asarray(None)
+    if a.dtype.kind not in kinds:
+        kind = "integers" if kinds == "iu" else "real numbers"
+        raise EnvError(f"{what} must be {kind}, got {x!r:.60}")
+    return a
+
+
+def _count(x, what: str) -> int:
+    """A positive integer argument (not a bool, a float or a string)."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or x < 1:
+        raise EnvError(f"{what} must be an integer ≥ 1, got {x!r}")
+    return int(x)
+
+
 class ProductEnv:
     """N copies of the product MDP M × A_φ, stepped together (see the module docstring).
 
@@ -147,15 +167,12 @@ class ProductEnv:
                  max_steps: int = 200, seed: int = 0, distance_from: str = "s",
                  auto_reset: bool = True, end_on_acceptance: bool = False,
                  on_regress: str = "ignore"):
-        if int(n_envs) < 1:
-            raise EnvError(f"n_envs must be ≥ 1, got {n_envs}")
+        n_envs, max_steps = _count(n_envs, "n_envs"), _count(max_steps, "max_steps")
         if q_init not in Q_INIT_STRATEGIES:
             raise EnvError(f"unknown q_init strategy {q_init!r}; "
                            f"choose one of {sorted(Q_INIT_STRATEGIES)}")
         if distance_from not in ("s", "s_next"):
             raise EnvError(f"distance_from must be 's' or 's_next', got {distance_from!r}")
-        if int(max_steps) < 1:
-            raise EnvError(f"max_steps must be ≥ 1, got {max_steps}")
         if on_regress not in REGRESS_MODES:
             raise EnvError(f"on_regress must be one of {REGRESS_MODES}, got {on_regress!r}")
         self.task, self.n_envs = task, int(n_envs)
@@ -276,12 +293,15 @@ class ProductEnv:
             self._episode = self._episode + 1
         self.state, self.q = self._sample_starts(np.arange(n))
         if states is not None:
-            s = np.asarray(states, dtype=np.float64)
+            s = _numbers(states, "states", "iuf")
             if s.shape != (n, 3) or not np.isfinite(s).all():
                 raise EnvError(f"states must be a finite ({n}, 3) array, got shape {s.shape}")
-            self.state = s.copy()
+            self.state = s.astype(np.float64)
         if q is not None:
-            qq = np.broadcast_to(np.asarray(q, dtype=np.int64), (n,)).copy()
+            qq = _numbers(q, "q", "iu")
+            if qq.shape not in ((), (n,)):
+                raise EnvError(f"q must be an int or an ({n},) array, got shape {qq.shape}")
+            qq = np.broadcast_to(qq.astype(np.int64), (n,)).copy()
             if qq.min() < 0 or qq.max() >= self.n_q:
                 raise EnvError(f"q must be automaton states 0..{self.n_q - 1}, got {qq}")
             self.q = qq
@@ -362,8 +382,8 @@ class ProductEnv:
 
     def apply_epsilon(self, env_idx: np.ndarray, q_target: np.ndarray) -> np.ndarray:
         """Take ε-edges q → q_target in the given envs (distinct indices); returns obs."""
-        env_idx = np.asarray(env_idx, dtype=np.int64).reshape(-1)
-        q_target = np.asarray(q_target, dtype=np.int64).reshape(-1)
+        env_idx = _numbers(env_idx, "env_idx", "iu").astype(np.int64).reshape(-1)
+        q_target = _numbers(q_target, "q_target", "iu").astype(np.int64).reshape(-1)
         if env_idx.shape != q_target.shape or len(np.unique(env_idx)) != len(env_idx):
             raise EnvError("apply_epsilon needs distinct env indices, one target each")
         if len(env_idx):

@@ -294,6 +294,13 @@ def ref_obs(s, q, v, n, m):
         [float(v >> i & 1) for i in range(m)]
 
 
+#: (state, q, V) from which a round completes at once: in b after a (ex1; the sink then
+#: accepts); in b with only F_b pending (gfab); in d (until: the sink); in a in the G a part.
+ROUND_STARTS = {"ex1": ([2.75, 2.75, 0.0], 1, 1), "gfab": ([2.75, 2.75, 0.0], 0, 2),
+                "until1": ([3.75, 2.25, 0.0], 0, 1), "until2": ([3.75, 2.25, 0.0], 0, 1),
+                "fga": ([2.5, 2.5, 0.0], 1, 1)}
+
+
 @pytest.mark.parametrize("end", [False, True])
 @pytest.mark.parametrize("name", ["ex1", "gfab", "until1", "until2", "fga"])
 def test_batched_matches_scalar_reference(hand, name, end):
@@ -302,6 +309,10 @@ def test_batched_matches_scalar_reference(hand, name, end):
                    end_on_acceptance=end)
     ann, ws = env.task.annotated, env.task.workspace
     rng = np.random.default_rng(7)
+    # Env 0 starts where an acceptance round completes within two steps, for every automaton
+    # (random starts in the free workspace never complete one for gfab or fga), so that the
+    # round bookkeeping is checked against the reference for each of them.
+    env.state[0], env.q[0], env.v[0] = ROUND_STARTS[name]
     refs = [[list(env.state[i]), int(env.q[i]), int(env.v[i]), 0] for i in range(n_env)]
     rounds = 0
     for _ in range(steps):
@@ -332,7 +343,7 @@ def test_batched_matches_scalar_reference(hand, name, end):
             refs[i] = [s2, q2, v2, t]
             np.testing.assert_allclose(obs[i], ref_obs(s2, q2, v2, env.n_q, env.m), atol=1e-5)
             np.testing.assert_allclose(env.state[i], s2, atol=1e-9)
-    assert rounds > 0 or name in ("gfab", "fga")   # the sinks' rounds are exercised
+    assert rounds > 0                                 # round = True was compared, too
 
 
 def test_streams_independent_of_n_and_reproducible(hand):
@@ -383,7 +394,60 @@ def test_reset_overrides_and_errors(hand):
         env.reset(states=np.zeros((3, 3)))
     with pytest.raises(EnvError, match="q must be automaton states"):
         env.reset(q=5)
+    with pytest.raises(EnvError, match="states must be real numbers"):
+        env.reset(states="origin")
+    with pytest.raises(EnvError, match="q must be integers"):
+        env.reset(q=0.5)
+    with pytest.raises(EnvError, match="q must be an int or an"):
+        env.reset(q=[[0, 1]])
     with pytest.raises(EnvError, match="unknown q_init strategy 'rand'"):
         make_env(hand, "ex1", q_init="rand")
     with pytest.raises(EnvError, match="distance_from"):
         make_env(hand, "ex1", distance_from="x")
+
+
+BAD_ACTIONS = [
+    (None, "action is None"),
+    ("fast", "has dtype <U4"),
+    (b"ab", "has dtype"),
+    ([["a", "b"], ["c", "d"]], "has dtype <U1"),
+    (np.zeros((2, 2), dtype=bool), "has dtype bool"),
+    (np.zeros((2, 2), dtype=complex), "has dtype complex128"),
+    (np.array([[object(), 0.0], [0.0, 0.0]]), "has dtype object"),
+    ([[0.0, 0.0], [0.0]], "is not an array of numbers"),
+    (np.zeros((2, 3)), r"shape \(2, 2\), got \(2, 3\)"),
+    (np.zeros(4), r"shape \(2, 2\), got \(4,\)"),
+    (np.zeros((1, 2)), r"shape \(2, 2\), got \(1, 2\)"),
+    (0.5, r"shape \(2, 2\), got \(\)"),
+]
+
+
+@pytest.mark.parametrize("action,message", BAD_ACTIONS)
+def test_every_bad_action_is_an_env_error(hand, action, message):
+    env = make_env(hand, "ex1", n=2)
+    state = env.state.copy()
+    with pytest.raises(EnvError, match=message):
+        env.step(action)
+    np.testing.assert_array_equal(env.state, state)     # nothing moved
+    env.step(np.zeros((2, 2), np.float32))               # still usable; ints work too
+    env.step(np.zeros((2, 2), np.int64))
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"n_envs": "4"}, "n_envs must be an integer ≥ 1, got '4'"),
+    ({"n_envs": 2.0}, "n_envs must be an integer"),
+    ({"max_steps": None}, "max_steps must be an integer"),
+    ({"max_steps": True}, "max_steps must be an integer")])
+def test_bad_constructor_arguments_are_env_errors(hand, kw, message):
+    ws, ann = hand("ex1")
+    task = Task("ex1", ann.ldba, ann, ws, 50.0, -0.1, -10.0)
+    with pytest.raises(EnvError, match=message):
+        ProductEnv(task, **{"n_envs": 2, **kw})
+
+
+def test_bad_epsilon_arguments_are_env_errors(hand):
+    env = make_env(hand, "fga", n=2)
+    with pytest.raises(EnvError, match="env_idx must be integers"):
+        env.apply_epsilon(["0"], [1])
+    with pytest.raises(EnvError, match="q_target must be integers"):
+        env.apply_epsilon([0], [None])

@@ -32,15 +32,17 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
         os.umask(umask)
     text = capsys.readouterr().out
     assert len(saved) == 3 and all(n.startswith(".") and ".tmp" in n for n in saved)
-    assert not list(out.glob(".*"))
-    for p in [*(q for q in out.iterdir() if q.is_file()), *(work / "jobs").rglob("*.json"),
-              *(out / "archive").rglob("*.*")]:
+    assert [p.name for p in out.glob(".*")] == [".ltlcert.lock"]     # no temp file left
+    for p in [*(q for q in out.iterdir() if q.is_file() and q.name != ".ltlcert.lock"),
+              *(work / "jobs").rglob("*.json"), *(out / "archive").rglob("*.*")]:
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p      # not mkstemp's 0600
     assert (f"wrote into {out}: summary.json, tables.md, run.json, figure1_trajectories.png, "
             f"figure2_learning_curves.png, figure3_success.png") in text
     assert text.count("QUICK RUN — reduced budget, not the paper's numbers") == 2
     assert "example2        uniform" in text and "0 failed" in text
     s = json.loads((out / "summary.json").read_text())
+    assert s["schema"] == "ltlcert.summary/1"
+    assert json.loads((out / "run.json").read_text())["schema"] == "ltlcert.reproduce_run/1"
     e = s["example2"]["fixed"]
     assert e["quick"] is True and e["label"].startswith("QUICK RUN")
     assert e["seeds"] == 1 and e["steps"] == 250 and e["episode_steps"] == 600
@@ -77,7 +79,7 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
 def _stable(summary):
     """Without the git commit (other work may be committed between the two runs)."""
     return {c: {m: {k: v for k, v in e.items() if k != "git_commit"} for m, e in by.items()}
-            for c, by in summary.items()}
+            for c, by in summary.items() if c != "schema"}
 
 
 def test_dry_run_lists_the_graph(tmp_path, capsys):
