@@ -142,7 +142,8 @@ def write_figures(jobs: Sequence[Job], work: Path, out: Path, summary: Mapping[s
         axes[1, c].set_ylabel("normalised reward, episodes from q₀")
         axes[1, c].set_xlabel("training steps")
         for ax in axes[:, c]:
-            ax.legend(fontsize=7)
+            if ax.get_legend_handles_labels()[0]:     # a config with no curve has no legend
+                ax.legend(fontsize=7)
     fig.suptitle("Learning, mean ± std over seeds: success of the current actor from q₀, and "
                  "the normalised reward of the training episodes that start in q₀" + suffix,
                  fontsize=9)

@@ -171,7 +171,8 @@ def plot_diagnostics(diagnostics: Mapping[str, Sequence[Mapping[str, str]]],
         ax.set_xlabel("training steps", fontsize=8)
         if log:
             ax.set_yscale("log")
-    axes.flat[0].legend(fontsize=6)
+    if axes.flat[0].get_legend_handles_labels()[0]:
+        axes.flat[0].legend(fontsize=6)
     if title:
         fig.suptitle(title)
     fig.tight_layout()
