@@ -289,9 +289,9 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
                 j = ready.pop(0)
                 todo.remove(j)
                 budget -= 1
-                log(f"start  {j.id}  ({eta.line(todo, running.values(), started)})")
                 started[j.id] = time.perf_counter()
                 running[be.submit(j.id, j.kind, dict(j.params), j.key, str(work))] = j
+                log(f"start  {j.id}  ({eta.line(todo, running.values(), started)})")
             if not running:
                 break
             for h in be.wait(list(running)):

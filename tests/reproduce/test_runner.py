@@ -105,3 +105,8 @@ def test_progress_line_counts_jobs_and_estimates_the_time_left(tmp_path):
         "1/4 done, ~2 min left + 1 job(s) of a kind not timed yet"
     eta.learn(other, 600.0)
     assert eta.line(train[1:] + [other], [], {}) == "1/4 done, ~8 min left"
+    # A running job counts with what is left of it: 180 s − 60 s elapsed.
+    import time as _time
+
+    started = {train[2].id: _time.perf_counter() - 60.0}
+    assert eta.line([train[1]], [train[2]], started) == "1/4 done, ~2 min left"
