@@ -164,6 +164,12 @@ class RewardConfig:
     """Reward on entering a trap."""
     distance_from: str = "s"
     """Measure d from the current state "s" (default) or the next state "s_next"."""
+    kind: str = "paper"
+    """"paper": R_p (Eq. R_p); "potential": r_g (1 − γ_B) on progress edges only, discount
+    γ_B = 1 − √(1 − γ) there, plus potential-based shaping carrying R_p's guidance
+    (``ltlcert.automata.reward_kinds``, proofs/theorem.md §5). r_d is not paid."""
+    shaping: float = 0.5
+    """The potential reward's shaping scale κ (Φ = κ (r_g · level part + r_n d)); 0: none."""
 
     @classmethod
     def parse(cls, d: dict, key: str) -> "RewardConfig":
@@ -174,7 +180,23 @@ class RewardConfig:
         _need(f"{key}.r_n", r_n <= 0, "≤ 0", r_n)
         _need(f"{key}.r_d", r_d <= r_n, f"≤ reward.r_n = {r_n} (the paper: r_d < r_n < 0)", r_d)
         df = _choice(f"{key}.distance_from", d.get("distance_from", "s"), ("s", "s_next"))
-        return cls(r_g, r_n, r_d, df)
+        from ltlcert.automata.reward_kinds import REWARD_KINDS
+
+        kind = _choice(f"{key}.kind", d.get("kind", "paper"), REWARD_KINDS)
+        shaping = _num(f"{key}.shaping", d.get("shaping", 0.5))
+        _need(f"{key}.shaping", shaping >= 0, "≥ 0", shaping)
+        if kind == "paper" and "shaping" in d:
+            raise ConfigError(f"{key}.shaping applies to reward.kind = 'potential' only "
+                              f"(reward.kind is 'paper')")
+        return cls(r_g, r_n, r_d, df, kind, shaping)
+
+    def to_dict(self) -> dict:
+        out = {"r_g": self.r_g, "r_n": self.r_n, "r_d": self.r_d,
+               "distance_from": self.distance_from}
+        if self.kind != "paper":   # absent when default: finished runs keep their job keys
+            out["kind"] = self.kind
+            out["shaping"] = self.shaping
+        return out
 
 
 @dataclass(frozen=True)
@@ -375,6 +397,10 @@ def config_from_dict(data: Mapping, source: str | None = None) -> ExperimentConf
                            description=_str("description", data.get("description", "")),
                            **parts)
     _check_regions(cfg)
+    if cfg.reward.kind == "potential" and cfg.episode.on_regress != "ignore":
+        raise ConfigError(f"episode.on_regress = {cfg.episode.on_regress!r} is a patch of R_p's "
+                          "lure cycles; with reward.kind = 'potential' no cycle pays, so "
+                          "set episode.on_regress = 'ignore'")
     return cfg
 
 

@@ -28,6 +28,14 @@ mask, full = 2**m − 1 at episode start). One step with action a:
    Finished environments reset at once (auto-reset); ``info["final_obs"]`` holds their true
    next observation.
 
+With ``task.reward_kind == "potential"`` step 3 is the potential reward of
+``ltlcert.automata.reward_kinds`` instead (issue 14, proofs/theorem.md §5): r_g (1 − γ_B) on a
+progress edge (an F_i edge with V[i] = 1), discounted by γ_B = 1 − √(1 − γ), 0 and γ
+elsewhere, plus Γ Φ(s', q', V') − Φ(s, q, V) with Φ = 0 after a terminating step; completing
+a round that ends the episode pays r_g; r_d and ``on_regress`` are not used. Φ measures d
+from the state it is the potential of (``distance_from`` does not apply). The transition's
+discount Γ is ``info["discount"]`` (the critic's bootstrap must use it).
+
 Observation: (x, y, cos θ, sin θ, one-hot q (n), V bits (m)), float32.
 
 Randomness. Each environment i draws its episode starts from its own stream, a counter-based
@@ -47,6 +55,7 @@ from typing import Callable
 
 import numpy as np
 
+from ltlcert.automata.reward_kinds import level_table, potential, potential_step
 from ltlcert.envs.car import car_step
 from ltlcert.envs.task import Task
 from ltlcert.envs.workspace import box_distance
@@ -141,12 +150,14 @@ class ProductEnv:
     end_on_acceptance : bool — terminate on completing an acceptance round (Algorithm 2);
         default False (infinite-run semantics).
     on_regress : {"ignore", "penalize", "trap"} — what a regression edge does (see above).
+    gamma : float — the discount γ of non-progress edges (``reward_kind = "potential"`` only:
+        it enters the reward through Γ Φ(x′)); the trainer passes ``ddpg.gamma``.
     """
 
     def __init__(self, task: Task, n_envs: int, *, q_init: str = "uniform",
                  max_steps: int = 200, seed: int = 0, distance_from: str = "s",
                  auto_reset: bool = True, end_on_acceptance: bool = False,
-                 on_regress: str = "ignore"):
+                 on_regress: str = "ignore", gamma: float = 0.99):
         if int(n_envs) < 1:
             raise EnvError(f"n_envs must be ≥ 1, got {n_envs}")
         if q_init not in Q_INIT_STRATEGIES:
@@ -158,6 +169,13 @@ class ProductEnv:
             raise EnvError(f"max_steps must be ≥ 1, got {max_steps}")
         if on_regress not in REGRESS_MODES:
             raise EnvError(f"on_regress must be one of {REGRESS_MODES}, got {on_regress!r}")
+        self.potential_kind = task.reward_kind == "potential"
+        if self.potential_kind and on_regress != "ignore":
+            raise EnvError(f"on_regress={on_regress!r} patches R_p; the potential reward needs "
+                           "none (use on_regress='ignore')")
+        if self.potential_kind and not 0.0 < float(gamma) < 1.0:
+            raise EnvError(f"the potential reward needs gamma in (0, 1), got {gamma!r}")
+        self.gamma = float(gamma)
         self.task, self.n_envs = task, int(n_envs)
         self.q_init, self.max_steps, self.seed = q_init, int(max_steps), int(seed)
         self.distance_from, self.auto_reset = distance_from, bool(auto_reset)
@@ -182,6 +200,7 @@ class ProductEnv:
         self._trap = np.asarray(ann.trap, dtype=bool)
         self._regress = regression_edges(self._next, self._marked, self._acc, self._trap,
                                          np.asarray(ann.sweep))
+        self._level, self._top = level_table(ann.sweep)
         idx = ws._ap_indices(aps)
         self._ap_lo, self._ap_hi = ws._lo[idx][None], ws._hi[idx][None]  # (1, k, 2)
         self._weights = np.int64(1) << np.arange(len(aps), dtype=np.int64)
@@ -227,6 +246,15 @@ class ProductEnv:
         d = box_distance(xy[:, None, :], self._e_lo[v, q], self._e_hi[v, q])
         d = np.where(self._e_valid[v, q], d, np.inf).min(axis=1)
         return np.where(self._e_any[v, q], d, 0.0)
+
+    def potential(self, state: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Φ(s, q, V) of the potential reward, (N,) (0 at traps; all 0 for R_p)."""
+        if not self.potential_kind:
+            return np.zeros(len(q))
+        t = self.task
+        phi = potential(self._level[v, q], self.distance_to_e(state[:, :2], q, v),
+                        r_g=t.r_g, r_n=t.r_n, shaping=t.shaping, top=self._top)
+        return np.where(self._trap[q], 0.0, phi)
 
     def _obs(self, state: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         return np.concatenate([state[:, :2].astype(np.float32),
@@ -313,7 +341,6 @@ class ProductEnv:
         dist = self.distance_to_e(xy, q, v)
         regress = self._regress[v, q, sigma]
         penalty = trap | (regress & (self.on_regress != "ignore"))
-        reward = np.where(penalty, task.r_d, np.where(marked, task.r_g, task.r_n * dist))
         v2 = self._next_v[v, q, sigma]
         # V would become all zeros (next_v has already reset it to full): a round is done.
         round_done = (v & ~self._acc_bits[q, sigma]) == 0
@@ -321,11 +348,20 @@ class ProductEnv:
         terminated = (trap | (round_done & self.end_on_acceptance)
                       | (regress & (self.on_regress == "trap")))
         truncated = (self.t >= self.max_steps) & ~terminated
+        if self.potential_kind:
+            reward, discount = potential_step(
+                (self._acc_bits[q, sigma] & v) != 0, self.potential(s, q, v),
+                self.potential(s2, q2, v2), terminated,
+                round_done & self.end_on_acceptance & ~trap, r_g=task.r_g, gamma=self.gamma)
+        else:
+            reward = np.where(penalty, task.r_d, np.where(marked, task.r_g, task.r_n * dist))
         final_obs = self._obs(s2, q2, v2)
         info = {"final_obs": final_obs, "accepting": self._acc[q, sigma], "q": q2, "v": v2,
                 "state": s2, "label": sigma, "marked": marked, "trap": trap,
                 "round": round_done, "regress": regress, "distance": dist,
                 "episode_step": self.t.copy()}
+        if self.potential_kind:
+            info["discount"] = discount
         self.state, self.q, self.v = s2, q2, v2
         done = terminated | truncated
         info["reset"] = done if self.auto_reset else np.zeros_like(done)
@@ -359,6 +395,13 @@ class ProductEnv:
         env_idx, col = np.nonzero(succ >= 0)
         q_target = succ[env_idx, col]
         return env_idx, q_target, self._obs(self.state[env_idx], q_target, self.v[env_idx])
+
+    def epsilon_potentials(self, env_idx: np.ndarray, q_target: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray]:
+        """Φ of every env now (N,) and after the listed ε-jumps (K,). A critic trained on the
+        potential reward learns Q − Φ(x) (Ng et al.), so ε-jumps compare Q + Φ."""
+        alt = self.potential(self.state[env_idx], q_target, self.v[env_idx])
+        return self.potential(self.state, self.q, self.v), alt
 
     def apply_epsilon(self, env_idx: np.ndarray, q_target: np.ndarray) -> np.ndarray:
         """Take ε-edges q → q_target in the given envs (distinct indices); returns obs."""

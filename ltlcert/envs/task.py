@@ -29,6 +29,8 @@ class Task:
     annotated : AnnotatedLDBA — A_φ annotated over Σ_W (b maps, traps, E-sets).
     workspace : Workspace
     r_g, r_n, r_d : float — reward for a marked edge, factor of the distance to E, trap reward.
+    reward_kind : str — "paper" (R_p) or "potential" (``ltlcert.automata.reward_kinds``).
+    shaping : float — the potential reward's shaping scale κ.
     dt : float — simulation step Δt.
     integrator : str — "rk4" (default), "euler" or "exact".
     """
@@ -42,8 +44,17 @@ class Task:
     r_d: float = -10.0
     dt: float = DT
     integrator: str = "rk4"
+    reward_kind: str = "paper"
+    shaping: float = 0.5
 
     def __post_init__(self) -> None:
+        from ltlcert.automata.reward_kinds import REWARD_KINDS
+
+        if self.reward_kind not in REWARD_KINDS:
+            raise ConfigError(f"reward.kind must be one of {REWARD_KINDS}, "
+                              f"got {self.reward_kind!r}")
+        if not (self.shaping >= 0 and self.shaping < float("inf")):
+            raise ConfigError(f"reward.shaping must be ≥ 0 and finite, got {self.shaping!r}")
         if self.integrator not in INTEGRATORS:
             raise ConfigError(f"dynamics.integrator must be one of {INTEGRATORS}, "
                               f"got {self.integrator!r}")
@@ -75,7 +86,8 @@ def check_formula_regions(formula: Any, workspace: Workspace, key: str = "task.f
 
 def make_task(formula: Any, workspace: Workspace, *, r_g: float = 50.0, r_n: float = -0.1,
               r_d: float = -10.0, dt: float = DT, integrator: str = "rk4",
-              ldba: Any = None, annotated: Any = None, max_states: int = 10_000) -> Task:
+              ldba: Any = None, annotated: Any = None, max_states: int = 10_000,
+              reward_kind: str = "paper", shaping: float = 0.5) -> Task:
     """Translate and annotate ``formula`` over the workspace's realizable letters.
 
     Pass ``ldba`` (and optionally ``annotated``) to use a hand-built automaton instead.
@@ -90,7 +102,7 @@ def make_task(formula: Any, workspace: Workspace, *, r_g: float = 50.0, r_n: flo
 
         annotated = annotate(ldba, workspace.realizable_letters(ldba.aps))
     return Task(formula, ldba, annotated, workspace, float(r_g), float(r_n), float(r_d),
-                float(dt), integrator)
+                float(dt), integrator, reward_kind, float(shaping))
 
 
 def build_task(cfg: Any) -> Task:
@@ -98,4 +110,5 @@ def build_task(cfg: Any) -> Task:
     ws = Workspace(cfg.workspace.bounds, dict(cfg.workspace.regions))
     return make_task(cfg.task.formula, ws, r_g=cfg.reward.r_g, r_n=cfg.reward.r_n,
                      r_d=cfg.reward.r_d, dt=cfg.dynamics.dt,
-                     integrator=cfg.dynamics.integrator, max_states=cfg.task.max_states)
+                     integrator=cfg.dynamics.integrator, max_states=cfg.task.max_states,
+                     reward_kind=cfg.reward.kind, shaping=cfg.reward.shaping)

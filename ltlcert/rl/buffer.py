@@ -6,7 +6,9 @@ All fields live in one float32 tensor of shape (S, capacity, D), row layout
 and comes back as a typed :class:`~ltlcert.rl.ddpg.Batch` of views. ``terminated`` (a trap: no
 bootstrap) and ``truncated`` (the time limit: bootstrap) are stored apart, and ``next_obs``
 is the true next observation (the env's ``info["final_obs"]``), not the auto-reset one, so a
-time limit bootstraps from where the car really is.
+time limit bootstraps from where the car really is. With ``discounts=True`` a last column
+holds each transition's discount Γ (the potential reward's state-dependent discount); without
+it the layout, and so every R_p run and checkpoint, is unchanged.
 """
 
 from __future__ import annotations
@@ -28,9 +30,11 @@ class ReplayBuffer:
     Parameters
     ----------
     n_members, capacity, obs_dim, act_dim : int
+    discounts : bool — store a per-transition discount (``add(..., discounts=)``).
     """
 
-    def __init__(self, n_members: int, capacity: int, obs_dim: int, act_dim: int):
+    def __init__(self, n_members: int, capacity: int, obs_dim: int, act_dim: int,
+                 discounts: bool = False):
         if capacity < 1:
             raise ConfigError(f"replay buffer capacity must be ≥ 1, got {capacity}")
         self.n_members, self.capacity = int(n_members), int(capacity)
@@ -39,7 +43,8 @@ class ReplayBuffer:
         self._slices = {"obs": slice(0, o), "actions": slice(o, o + a),
                         "rewards": o + a, "next_obs": slice(o + a + 1, 2 * o + a + 1),
                         "terminated": 2 * o + a + 1, "truncated": 2 * o + a + 2}
-        self.width = 2 * o + a + 3
+        self.width = 2 * o + a + 3 + int(bool(discounts))
+        self.has_discounts = bool(discounts)
         self.data = torch.zeros(self.n_members, self.capacity, self.width)
         self.pos = 0     # next row to write
         self.size = 0    # rows filled
@@ -50,11 +55,18 @@ class ReplayBuffer:
         return self.size
 
     def add(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray,
-            next_obs: np.ndarray, terminated: np.ndarray, truncated: np.ndarray) -> int:
+            next_obs: np.ndarray, terminated: np.ndarray, truncated: np.ndarray,
+            discounts: np.ndarray | None = None) -> int:
         """Store one transition per member (arrays with leading dim S); returns its row."""
-        row = np.concatenate([obs, actions, np.asarray(rewards)[:, None], next_obs,
-                              np.asarray(terminated)[:, None], np.asarray(truncated)[:, None]],
-                             axis=1, dtype=np.float32)
+        if (discounts is not None) != self.has_discounts:
+            raise ConfigError("this replay buffer was built "
+                              f"{'with' if self.has_discounts else 'without'} a discount "
+                              f"column; add() got discounts={'None' if discounts is None else '…'}")
+        cols = [obs, actions, np.asarray(rewards)[:, None], next_obs,
+                np.asarray(terminated)[:, None], np.asarray(truncated)[:, None]]
+        if discounts is not None:
+            cols.append(np.asarray(discounts)[:, None])
+        row = np.concatenate(cols, axis=1, dtype=np.float32)
         pos = self.pos
         self.data[:, pos] = torch.from_numpy(row)
         self.pos = (pos + 1) % self.capacity
@@ -73,7 +85,8 @@ class ReplayBuffer:
         s = self._slices
         return Batch(x[..., s["obs"]], x[..., s["actions"]], x[..., s["rewards"]],
                      x[..., s["next_obs"]], x[..., s["terminated"]], x[..., s["truncated"]],
-                     x[..., :self.obs_dim + self.act_dim])
+                     x[..., :self.obs_dim + self.act_dim],
+                     x[..., -1] if self.has_discounts else None)
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
         """Uniform minibatch with replacement, independently per member (Algorithm 2 l. 15)."""

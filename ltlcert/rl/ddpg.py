@@ -5,7 +5,9 @@ observation (x, y, cos θ, sin θ, one-hot q, V bits); the critic reads (obs, ac
 concatenated at its input. :meth:`DDPG.update` is one step of Algorithm 2, lines 15–18:
 
 * target  y = R + γ (1 − terminated) Q^ω'(s', π^θ'(s'))   (a time-limit truncation
-  bootstraps: only ``terminated`` — a trap — cuts the return);
+  bootstraps: only ``terminated`` — a trap — cuts the return); with a per-transition
+  discount Γ in the batch (``Batch.discounts``: the potential reward's γ_B on progress edges,
+  ``ltlcert.automata.reward_kinds``) y = R + Γ (1 − terminated) Q^ω'(s', π^θ'(s'));
 * critic  ω ← Adam(ω, ∇_ω (1/N) Σ (y − Q^ω(s, a))² + λ‖W‖²/2)  (L2 on weights only);
 * actor   θ ← Adam(θ, −∇_θ (1/N) Σ Q^ω(s, π^θ(s)))  (Eq. (policy), with the *updated* critic);
 * targets θ' ← τθ + (1 − τ)θ',  ω' ← τω + (1 − τ)ω'.
@@ -178,7 +180,8 @@ class Batch(NamedTuple):
     rewards (S, B), next_obs (S, B, obs_dim), terminated (S, B), truncated (S, B)
     (float 0/1). ``next_obs`` is the true next observation, also at a time limit.
     ``obs_actions`` (S, B, obs_dim + act_dim), optional, is [obs | actions] when the
-    producer has it without a copy (the replay buffer stores them side by side)."""
+    producer has it without a copy (the replay buffer stores them side by side).
+    ``discounts`` (S, B), optional: each transition's discount Γ; None: ``ddpg.gamma``."""
 
     obs: torch.Tensor
     actions: torch.Tensor
@@ -187,6 +190,7 @@ class Batch(NamedTuple):
     terminated: torch.Tensor
     truncated: torch.Tensor
     obs_actions: torch.Tensor | None = None
+    discounts: torch.Tensor | None = None
 
 
 def _member_norm(views: tuple[list[torch.Tensor], list[torch.Tensor]]) -> torch.Tensor:
@@ -329,7 +333,9 @@ class DDPG:
         return self._bootstrap(batch, next_q)
 
     def _bootstrap(self, batch: Batch, next_q: torch.Tensor) -> torch.Tensor:
-        return batch.rewards + self.cfg.gamma * (1.0 - batch.terminated) * next_q
+        if batch.discounts is None:   # R_p: exactly the original expression (bitwise runs)
+            return batch.rewards + self.cfg.gamma * (1.0 - batch.terminated) * next_q
+        return batch.rewards + batch.discounts * (1.0 - batch.terminated) * next_q
 
     @torch.inference_mode()
     def update(self, batch: Batch, metrics: bool = True) -> dict[str, torch.Tensor]:

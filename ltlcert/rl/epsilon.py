@@ -18,7 +18,8 @@ __all__ = ["choose_epsilon_jumps"]
 
 def choose_epsilon_jumps(agent: DDPG, obs: np.ndarray, member: np.ndarray,
                          options: tuple[np.ndarray, np.ndarray, np.ndarray],
-                         rng: np.random.Generator | None = None, explore: float = 0.0
+                         rng: np.random.Generator | None = None, explore: float = 0.0,
+                         potentials: tuple[np.ndarray, np.ndarray] | None = None
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Decide the ε-jumps of one step.
 
@@ -30,6 +31,9 @@ def choose_epsilon_jumps(agent: DDPG, obs: np.ndarray, member: np.ndarray,
     options : ``env.epsilon_options()`` = (env_idx (K,), q_target (K,), obs_alt (K, obs_dim)).
     rng, explore : with probability ``explore`` an env with options jumps to a uniformly
         random one of them (training only).
+    potentials : ``env.epsilon_potentials(...)`` = (Φ now (N,), Φ after each option (K,)) for
+        a critic trained on a shaped reward, which estimates Q − Φ: the values compared are
+        the critic's plus Φ. None: no shaping.
 
     Returns
     -------
@@ -45,6 +49,8 @@ def choose_epsilon_jumps(agent: DDPG, obs: np.ndarray, member: np.ndarray,
     cur = cur.numpy()[member, np.arange(len(obs))]
     alt = agent.value(torch.from_numpy(np.ascontiguousarray(obs_alt))[None].expand(S, -1, -1))
     alt = alt.numpy()[member[env_idx], np.arange(len(env_idx))]
+    if potentials is not None:
+        cur, alt = cur + potentials[0], alt + potentials[1]
     # Best option per env: sort by (env, -value) and keep each env's first row.
     order = np.lexsort((-alt, env_idx))
     first = order[np.r_[True, env_idx[order][1:] != env_idx[order][:-1]]]

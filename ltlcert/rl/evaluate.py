@@ -116,7 +116,9 @@ def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | No
     trap = np.zeros((S * n, horizon), dtype=bool)
     traj[:, 0], qs[:, 0] = env.state, env.q
     for t in range(horizon):
-        idx, tgt, _ = choose_epsilon_jumps(agent, obs, member, env.epsilon_options())
+        options = env.epsilon_options()
+        phi = env.epsilon_potentials(*options[:2]) if env.potential_kind else None
+        idx, tgt, _ = choose_epsilon_jumps(agent, obs, member, options, potentials=phi)
         if len(idx):
             obs = env.apply_epsilon(idx, tgt)
         q_before = env.q

@@ -174,9 +174,10 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
                      seed=seed, distance_from=cfg.reward.distance_from,
                      end_on_acceptance=cfg.episode.end_on_acceptance,
-                     on_regress=cfg.episode.on_regress)
+                     on_regress=cfg.episode.on_regress, gamma=dcfg.gamma)
     agent = DDPG(env.obs_dim, env.act_dim, dcfg, n_members=n_seeds, seed=seed)
-    buffer = ReplayBuffer(n_seeds, min(dcfg.buffer_size, steps), env.obs_dim, env.act_dim)
+    buffer = ReplayBuffer(n_seeds, min(dcfg.buffer_size, steps), env.obs_dim, env.act_dim,
+                          discounts=env.potential_kind)
     return dcfg, task, env, agent, buffer
 
 
@@ -292,8 +293,9 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
     members = np.arange(S)
     options = env.epsilon_options() if any(env.task.ldba.eps) else None
     if options is not None and len(options[0]):
+        phi = env.epsilon_potentials(*options[:2]) if env.potential_kind else None
         idx, tgt, greedy = choose_epsilon_jumps(agent, loop.obs, members, options, rng,
-                                                dcfg.epsilon_explore)
+                                                dcfg.epsilon_explore, phi)
         if len(idx):
             obs = env.apply_epsilon(idx, tgt)
             # A greedy jump on arrival makes the previous transition's bootstrap value
@@ -317,7 +319,7 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
         actions = np.clip(pi + eps, -1.0, 1.0)
     obs2, reward, terminated, truncated, info = env.step(actions)
     loop.last_row = buffer.add(loop.obs, actions, reward, info["final_obs"], terminated,
-                               truncated)
+                               truncated, info.get("discount"))
     loop.t += 1
     loop.ep_return += reward
     loop.ep_success |= info["accepting"]
