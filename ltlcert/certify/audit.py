@@ -6,6 +6,12 @@ computed by Markov-chain analysis and compared with Pmax. Reported: the product 
 φ is satisfiable (Pmax > 0) but P_π* = 0, the empirical γ*(r_g), the gap Pmax − P_π*, the
 hypotheses (H_A, H_P, H_C) and the constants of Theorem A (M, d_max, C, ℓ, k) with the
 (γ*, r_g*) they imply.
+
+``reward_kind="potential"`` audits the potential reward instead (issue 14; its optimum is solved
+with its per-choice discount), reports Theorem C's constants and γ bound
+(``ltlcert.certify.potential_bound``) and, per sweep point, ``not_max_all``: the states where
+P_π* < Pmax (Theorem C says none above the bound). R_p's hypotheses are still reported: they
+describe the instance.
 """
 
 from __future__ import annotations
@@ -23,7 +29,11 @@ from ltlcert.certify.bounds import lure_count, theorem_bound
 from ltlcert.certify.exact import (optimal_policy, positive_pmax, positive_satisfaction,
                                    satisfaction)
 from ltlcert.certify.hypotheses import automaton_report, check_product
-from ltlcert.certify.reward import Marks, marks_of, shaped_reward, state_distances
+from ltlcert.automata.reward_kinds import REWARD_KINDS
+from ltlcert.certify.potential_bound import potential_bound
+from ltlcert.certify.reward import (Marks, marks_of, potential_reward, shaped_reward,
+                                    state_distances)
+from ltlcert.errors import ModelError
 from ltlcert.mdp.product import ProductMDP, product
 
 __all__ = ["Instance", "instance_from_mdp", "audit_instance", "empirical_gamma_star",
@@ -92,7 +102,8 @@ def _finite_max(x: np.ndarray) -> float | None:
 
 def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float], *,
                    quantitative: bool = True, bound: bool = True, k_max: int = 400,
-                   keep_maps: bool = False) -> dict:
+                   keep_maps: bool = False, reward_kind: str = "paper",
+                   shaping: float = 0.5) -> dict:
     """Audit one instance; returns a JSON-ready dict (arrays under ``"_maps"`` if keep_maps).
 
     ``result["sweep"]`` has one row per (r_g, γ): ``fail_all`` / ``fail_initial`` (states with
@@ -100,6 +111,8 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
     ``mean_gap_initial``, ``ties``, ``error_bound``, ``solve_s``; ``failing_states`` lists up to
     20 failing (s, q, v) triples.
     """
+    if reward_kind not in REWARD_KINDS:
+        raise ModelError(f"reward_kind must be one of {REWARD_KINDS}, got {reward_kind!r}")
     prod = inst.prod
     t0 = time.perf_counter()
     gammas = sorted(float(g) for g in gammas)
@@ -121,12 +134,24 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
                          "C_max": _finite_max(lure.C[sat & np.isfinite(lure.C)]),
                          "ell": None if not np.isfinite(lure.ell) else lure.ell,
                          "trap_semantics": inst.trap_semantics},
-           "gammas": gammas, "r_gs": [float(r) for r in r_gs], "sweep": [], "bounds": []}
+           "gammas": gammas, "r_gs": [float(r) for r in r_gs], "sweep": [], "bounds": [],
+           "reward_kind": reward_kind}
+    pb = None
+    if reward_kind == "potential":
+        out["shaping"] = float(shaping)
+        if bound:
+            pb = potential_bound(prod, sr0.progress)
+            out["theorem_C"] = pb.to_dict()
     maps = {"sat": sat, "pmax": pmax_vals, "fail": {}, "gap": {}}
     for r_g in r_gs:
         sr = shaped_reward(prod, inst.marks, inst.distance, r_g=float(r_g), r_n=inst.r_n,
                            r_d=inst.r_d, trap_semantics=inst.trap_semantics)
-        if bound:
+        if pb is not None:
+            out["bounds"].append({"r_g": float(r_g), "gamma_star_bound": pb.gamma_star,
+                                  "gamma_star_bound_initial": pb.gamma_star,
+                                  "states_without_bound": 0 if pb.gamma_star is not None
+                                  else int(sat.sum())})
+        elif bound:
             b = theorem_bound(prod, sr.is_rg, sr.progress, sr.M, float(r_g), k_max, lure)
             gb, rs = b.gamma[sat], b.rg_star[sat]
             out["bounds"].append({
@@ -138,7 +163,14 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
                 "keep_set_states": int(b.in_keep.sum())})
         pol = vals = None
         for g in gammas:
-            row, opt, fail, gap = _sweep_point(prod, sr, g, sat, init, pmax_vals, pol, vals)
+            if reward_kind == "potential":
+                pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep,
+                                      r_g=float(r_g), r_n=inst.r_n, gamma=g, shaping=shaping)
+                reward, discount = pr.reward, pr.discount
+            else:
+                reward, discount = sr.reward, g
+            row, opt, fail, gap = _sweep_point(prod, reward, discount, sr.progress, float(r_g),
+                                               g, sat, init, pmax_vals, pol, vals)
             pol, vals = opt.policy, opt.values
             maps["fail"][float(r_g), g] = fail
             if gap is not None:
@@ -155,19 +187,21 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
     return out
 
 
-def _sweep_point(prod, sr, gamma, sat, init, pmax_vals, pol, vals):
-    """Solve one (r_g, γ) point exactly (warm start ``pol``/``vals``) and compare with Pmax."""
+def _sweep_point(prod, reward, discount, progress, r_g, gamma, sat, init, pmax_vals, pol, vals):
+    """Solve one (r_g, γ) point exactly (warm start ``pol``/``vals``) and compare with Pmax.
+    ``discount`` is γ or a per-choice discount (the potential reward)."""
     ts = time.perf_counter()
-    opt = optimal_policy(prod, sr.reward, gamma, init_policy=pol, init_values=vals)
-    fail = sat & ~positive_satisfaction(prod, opt.policy, sr.progress)
-    row = {"r_g": sr.r_g, "gamma": gamma, "fail_all": int(fail.sum()),
+    opt = optimal_policy(prod, reward, discount, init_policy=pol, init_values=vals)
+    fail = sat & ~positive_satisfaction(prod, opt.policy, progress)
+    row = {"r_g": r_g, "gamma": gamma, "fail_all": int(fail.sum()),
            "fail_initial": int((fail & init).sum()), "ties": int(opt.ties.sum()),
            "ties_at_failures": int((opt.ties & fail).sum()),
            "error_bound": float(opt.error_bound), "pi_iterations": opt.iterations}
     gap = None
     if pmax_vals is not None:
-        gap = pmax_vals - satisfaction(prod, opt.policy, sr.progress)
+        gap = pmax_vals - satisfaction(prod, opt.policy, progress)
         row["max_gap"] = float(gap[sat].max(initial=0.0))
+        row["not_max_all"] = int((gap > 1e-6).sum())
         row["mean_gap_initial"] = float(gap[sat & init].mean()) if (sat & init).any() else 0.0
     idx = np.flatnonzero(fail)[:20]
     row["failing_states"] = np.stack([prod.state_s[idx], prod.state_q[idx],

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.sparse import csgraph
 
 from ltlcert.errors import ModelError
@@ -53,15 +54,28 @@ def _chain(mdp: FiniteMDP, policy: np.ndarray) -> sp.csr_matrix:
     return mdp.transitions[policy]
 
 
-def policy_values(mdp: FiniteMDP, policy: np.ndarray, reward: np.ndarray, gamma: float,
+def _discounted(mdp: FiniteMDP, gamma) -> tuple[sp.csr_matrix, float]:
+    """(Γ P, 1.0) for a per-choice discount Γ (n_choices,), (P, γ) for a number."""
+    if np.ndim(gamma) == 0:
+        return mdp.transitions, float(gamma)
+    g = np.asarray(gamma, dtype=np.float64)
+    if g.shape != (mdp.n_choices,) or not ((g > 0) & (g < 1)).all():
+        raise ModelError(f"a per-choice discount must be ({mdp.n_choices},) in (0, 1)")
+    return sp.diags(g) @ mdp.transitions, 1.0
+
+
+def policy_values(mdp: FiniteMDP, policy: np.ndarray, reward: np.ndarray, gamma,
                   x0: np.ndarray | None = None) -> np.ndarray:
-    """v_π = (I − γ P_π)^{-1} r_π (SuperLU when small, else GMRES from ``x0``). (n,)."""
-    return solve_linear(_chain(mdp, policy), reward[policy], gamma, x0=x0)
+    """v_π = (I − γ P_π)^{-1} r_π (SuperLU when small, else GMRES from ``x0``). (n,).
+    ``gamma`` is a number or a per-choice discount Γ (n_choices,): (I − (Γ P)_π)^{-1} r_π."""
+    trans, g = _discounted(mdp, gamma)
+    return solve_linear(trans[policy].tocsr(), reward[policy], g, x0=x0)
 
 
-def q_values(mdp: FiniteMDP, values: np.ndarray, reward: np.ndarray, gamma: float) -> np.ndarray:
-    """Q(x, c) = R(c) + γ Σ P(c, y) v(y), (n_choices,)."""
-    return reward + gamma * (mdp.transitions @ values)
+def q_values(mdp: FiniteMDP, values: np.ndarray, reward: np.ndarray, gamma) -> np.ndarray:
+    """Q(x, c) = R(c) + Γ(c) Σ P(c, y) v(y), (n_choices,) (Γ a number or per choice)."""
+    trans, g = _discounted(mdp, gamma)
+    return reward + g * (trans @ values)
 
 
 def optimal_policy(mdp: FiniteMDP, reward: np.ndarray, gamma: float, *,
@@ -69,15 +83,20 @@ def optimal_policy(mdp: FiniteMDP, reward: np.ndarray, gamma: float, *,
                    tie_tol: float | None = None, max_iter: int = 500) -> Optimum:
     """The discounted optimum by policy iteration (Howard), exact up to linear-solve rounding.
 
+    ``gamma`` is a number in (0, 1) or a per-choice discount Γ (n_choices,) in (0, 1) (the
+    potential reward's state-dependent discount); bounds then use max Γ.
+
     A choice replaces the current one only if it improves Q by more than ``tie_tol``
     (default 1e-9 · max(1, max|R|/(1 − γ))), so PI terminates; the returned policy is then
     re-chosen by the tie rule (lowest index within tie_tol of the best), which keeps it
     optimal up to tie_tol/(1 − γ).
     """
-    if not 0.0 < gamma < 1.0:
+    if np.ndim(gamma) == 0 and not 0.0 < gamma < 1.0:
         raise ModelError(f"gamma must be in (0, 1), got {gamma}")
+    _discounted(mdp, gamma)   # checks a per-choice discount
+    g_max = float(np.max(gamma))
     r = np.asarray(reward, dtype=np.float64)
-    scale = max(1.0, float(np.abs(r).max(initial=0.0)) / (1.0 - gamma))
+    scale = max(1.0, float(np.abs(r).max(initial=0.0)) / (1.0 - g_max))
     tol = 1e-9 * scale if tie_tol is None else float(tie_tol)
     pol = (mdp.row_groups[:-1].copy() if init_policy is None
            else np.asarray(init_policy, dtype=np.int64).copy())
@@ -100,7 +119,7 @@ def optimal_policy(mdp: FiniteMDP, reward: np.ndarray, gamma: float, *,
         best = np.maximum.reduceat(q, mdp.row_groups[:-1])
     gap = _second_gap(mdp, q, pol)
     residual = float(np.abs(best - v).max(initial=0.0))
-    return Optimum(v, pol, q, gap <= tol, gap, residual / (1.0 - gamma) + tol / (1.0 - gamma),
+    return Optimum(v, pol, q, gap <= tol, gap, residual / (1.0 - g_max) + tol / (1.0 - g_max),
                    it)
 
 

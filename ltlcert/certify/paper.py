@@ -50,10 +50,12 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
                  r_gs: Sequence[float] | None = None, *, grid: Grid | None = None,
                  hold: int = AUDIT_HOLD, samples: int = 8, seed: int = 0,
                  trap_semantics: str = "terminate", out_dir: str | Path | None = None,
-                 quantitative: bool = True) -> dict:
-    """Audit a config; with ``out_dir`` write ``audit_<name>.json`` and ``audit_<name>.png``.
+                 quantitative: bool = True, reward_kind: str | None = None) -> dict:
+    """Audit a config; with ``out_dir`` write ``audit_<name>.json`` and ``audit_<name>.png``
+    (``audit_<name>_potential.*`` for the potential reward).
 
-    Default r_g sweep: the config's r_g divided by 10, itself, and times 10.
+    Default r_g sweep: the config's r_g divided by 10, itself, and times 10. ``reward_kind``
+    defaults to the config's ``reward.kind``.
     """
     from ltlcert.certify.plots import audit_figure
 
@@ -61,10 +63,12 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
                                trap_semantics=trap_semantics)
     paper = inst.meta["paper_r_g"]
     r_gs = [paper / 10, paper, paper * 10] if r_gs is None else list(r_gs)
-    res = audit_instance(inst, gammas, r_gs, quantitative=quantitative, keep_maps=True)
+    kind = cfg.reward.kind if reward_kind is None else reward_kind
+    res = audit_instance(inst, gammas, r_gs, quantitative=quantitative, keep_maps=True,
+                         reward_kind=kind, shaping=cfg.reward.shaping)
     if out_dir is not None:
         out = Path(out_dir)
-        name = inst.name
+        name = inst.name if kind == "paper" else f"{inst.name}_{kind}"
         res["figure"] = str(audit_figure(res, inst, ab, out / f"audit_{name}.png"))
         res["json"] = str(write_json(res, out / f"audit_{name}.json", cfg.to_dict()))
     return res

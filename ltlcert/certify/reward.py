@@ -6,6 +6,12 @@ Letter choices read σ = L(s); ε-choices use the ε-edge's mark (``marked_eps``
 semantics: ``"terminate"`` (Algorithm 2 line 12, and ``ProductEnv``: entering a trap pays r_d
 once and ends the episode, so every choice of a trap state pays 0 and the trap states are
 absorbing) and ``"absorb"`` (trap states keep paying r_d).
+
+:func:`potential_reward` is the other reward kind (issue 14, proofs/theorem.md §5), from the
+same code as the car env (``ltlcert.automata.reward_kinds``): per choice c at x, the accepting
+reward r_g (1 − γ_B) and discount Γ(c) = γ_B on progress choices (0 and γ elsewhere), plus the
+expected shaping Γ(c) Σ_x' P(c, x') Φ(x') − Φ(x), Φ = 0 at trap states (absorbing, reward 0:
+the terminal states of the episode). r_d is not paid, so both trap semantics coincide.
 """
 
 from __future__ import annotations
@@ -14,11 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ltlcert.automata.reward_kinds import (accepting_discount, level_table, potential,
+                                           potential_step)
 from ltlcert.errors import ModelError
 from ltlcert.mdp.product import ProductMDP
 
 __all__ = ["ShapedReward", "Marks", "shaped_reward", "marks_of", "state_distances",
-           "workspace_distances", "TRAP_SEMANTICS"]
+           "workspace_distances", "TRAP_SEMANTICS", "PotentialReward", "potential_reward",
+           "state_potential", "progress_choices"]
 
 TRAP_SEMANTICS = ("terminate", "absorb")
 
@@ -129,6 +138,73 @@ def shaped_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, *, r_g: 
     progress = ~eps & ((acc & v) != 0)
     return ShapedReward(reward, kind, dist, progress, float(r_g), float(r_n), float(r_d),
                         trap_semantics)
+
+
+def progress_choices(prod: ProductMDP) -> np.ndarray:
+    """(n_choices,) bool: Lemma 1's progress choices (a letter edge of some F_i with v[i] = 1)."""
+    v = prod.state_v[prod.choice_state]
+    if not prod.tracks_v:
+        v = np.full_like(v, prod.full_v)
+    return ~prod.is_epsilon & ((prod.choice_acc & v) != 0)
+
+
+@dataclass(frozen=True, eq=False)
+class PotentialReward:
+    """The potential reward per product choice: ``reward`` and ``discount`` Γ (n_choices,),
+    ``progress`` (n_choices,), ``phi`` Φ per product state (n,), γ and γ_B."""
+
+    reward: np.ndarray
+    discount: np.ndarray
+    progress: np.ndarray
+    phi: np.ndarray
+    r_g: float
+    gamma: float
+    gamma_b: float
+
+
+def state_potential(prod: ProductMDP, trap: np.ndarray, sweep: np.ndarray,
+                    distance: np.ndarray, *, r_g: float, r_n: float,
+                    shaping: float) -> np.ndarray:
+    """Φ(s, q, v) per product state (n,): ``reward_kinds.potential`` of the level h_v(q)
+    (from Algorithm 1's ``sweep``) and d(s, E_{q,v}); 0 at trap states."""
+    lv, top = level_table(sweep)
+    s, q, v = prod.state_s, prod.state_q, prod.state_v
+    if not prod.tracks_v:
+        v = np.full_like(v, prod.full_v)
+    d = np.asarray(distance)[v, q, s]
+    phi = potential(lv[v, q], np.where(np.isfinite(d), d, 0.0), r_g=r_g, r_n=r_n,
+                    shaping=shaping, top=top)
+    return np.where(np.asarray(trap, bool)[q], 0.0, phi)
+
+
+def potential_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, sweep: np.ndarray,
+                     *, r_g: float, r_n: float, gamma: float,
+                     shaping: float = 0.5) -> PotentialReward:
+    """The potential reward of every choice of ``prod`` (module docstring).
+
+    Parameters
+    ----------
+    prod, marks, distance : as for :func:`shaped_reward` (only ``marks.trap`` is read).
+    sweep : (m, n_q) int — ``AnnotatedLDBA.sweep`` (Algorithm 1's levels; −1 = never).
+    r_g : float > 0; r_n : float ≤ 0; gamma : float in (0, 1); shaping : κ ≥ 0.
+    """
+    if not (r_g > 0 and r_n <= 0 and shaping >= 0):
+        raise ModelError(f"the potential reward needs r_g > 0, r_n ≤ 0, shaping ≥ 0; got "
+                         f"r_g={r_g}, r_n={r_n}, shaping={shaping}")
+    if not 0.0 < gamma < 1.0:
+        raise ModelError(f"gamma must be in (0, 1), got {gamma}")
+    if not prod.tracks_v and prod.ldba.n_acc > 1:
+        raise ModelError(f"the potential reward needs V: the LDBA has {prod.ldba.n_acc} "
+                         "acceptance sets, build the product with track_v=True")
+    phi = state_potential(prod, marks.trap, sweep, distance, r_g=r_g, r_n=r_n, shaping=shaping)
+    cs = prod.choice_state
+    progress = progress_choices(prod)
+    at_trap = np.asarray(marks.trap, bool)[prod.state_q[cs]]
+    none = np.zeros(prod.n_choices, dtype=bool)
+    reward, discount = potential_step(progress & ~at_trap, phi[cs], prod.transitions @ phi,
+                                      none, none, r_g=r_g, gamma=gamma)
+    return PotentialReward(reward, discount, progress, phi, float(r_g), float(gamma),
+                           accepting_discount(gamma))
 
 
 def state_distances(positions: np.ndarray, state_letters: np.ndarray,

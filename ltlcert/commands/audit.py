@@ -42,6 +42,9 @@ def register(subparsers) -> None:
     p.add_argument("--hold", type=int, default=4, help="Δt steps per abstract step (4)")
     p.add_argument("--samples", type=int, default=8, help="sample points per cell (8)")
     p.add_argument("--trap-semantics", choices=("terminate", "absorb"), default="terminate")
+    p.add_argument("--reward-kind", choices=("paper", "potential"), default=None,
+                   help="reward to audit: R_p (paper) or the potential reward of issue 14 "
+                        "(default: the config's reward.kind; paper for --example)")
     p.add_argument("--out-dir", default=None, help="write audit_<name>.json/.png here")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -78,9 +81,12 @@ def _audit_example(args, gammas: list[float], r_gs: list[float] | None) -> dict:
     from ltlcert.certify.examples import EXAMPLES
 
     inst, _ = EXAMPLES[args.example]()
-    res = audit_instance(inst, gammas, [10.0, 100.0] if r_gs is None else r_gs)
+    kind = args.reward_kind or "paper"
+    res = audit_instance(inst, gammas, [10.0, 100.0] if r_gs is None else r_gs,
+                         reward_kind=kind)
     if args.out_dir:
-        write_json(res, f"{args.out_dir}/audit_{args.example}.json")
+        suffix = "" if kind == "paper" else f"_{kind}"
+        write_json(res, f"{args.out_dir}/audit_{args.example}{suffix}.json")
     return res
 
 
@@ -92,7 +98,8 @@ def _audit_config(args, gammas: list[float], r_gs: list[float] | None) -> dict:
     cfg = load_config(args.config)
     grid = parse_grid(args.grid, tuple(cfg.workspace.bounds))
     return audit_config(cfg, gammas, r_gs, grid=grid, hold=args.hold, samples=args.samples,
-                        trap_semantics=args.trap_semantics, out_dir=args.out_dir)
+                        trap_semantics=args.trap_semantics, out_dir=args.out_dir,
+                        reward_kind=args.reward_kind)
 
 
 def _print(res: dict) -> None:
@@ -100,10 +107,14 @@ def _print(res: dict) -> None:
     print(f"{res['name']}: {res['states']} product states, {res['satisfiable']} satisfiable")
     print(f"  H_A={a['H_A']}  H_P={res['H_P']}  Proposition P={a['proposition_P']}  "
           f"H_C fails at {res['H_C_fails_at']} states; constants {res['constants']}")
+    if res["reward_kind"] != "paper":
+        print(f"  reward: {res['reward_kind']}; Theorem C constants {res.get('theorem_C')}")
     for b in res["bounds"]:
         print(f"  r_g={b['r_g']:g}: proof bound γ* ≤ {b['gamma_star_bound']}, "
-              f"r_g* = {b['rg_star_bound']}; empirical γ* = "
+              f"r_g* = {b.get('rg_star_bound')}; empirical γ* = "
               f"{res['gamma_star_empirical'][str(b['r_g'])]}")
     for r in res["sweep"]:
+        extra = f", not maximal {r['not_max_all']}" if "not_max_all" in r else ""
         print(f"  r_g={r['r_g']:g} γ={r['gamma']:g}: fail {r['fail_all']} "
-              f"(initial {r['fail_initial']}), max gap {r.get('max_gap', float('nan')):.3g}")
+              f"(initial {r['fail_initial']}), max gap {r.get('max_gap', float('nan')):.3g}"
+              f"{extra}")
