@@ -166,11 +166,11 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
             if reward_kind == "potential":
                 pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep,
                                       r_g=float(r_g), r_n=inst.r_n, gamma=g, shaping=shaping)
-                reward, discount = pr.reward, pr.discount
+                reward, discount, tie = pr.reward, pr.discount, pr.tie_tol
             else:
-                reward, discount = sr.reward, g
+                reward, discount, tie = sr.reward, g, None
             row, opt, fail, gap = _sweep_point(prod, reward, discount, sr.progress, float(r_g),
-                                               g, sat, init, pmax_vals, pol, vals)
+                                               g, sat, init, pmax_vals, pol, vals, tie)
             pol, vals = opt.policy, opt.values
             maps["fail"][float(r_g), g] = fail
             if gap is not None:
@@ -187,11 +187,13 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
     return out
 
 
-def _sweep_point(prod, reward, discount, progress, r_g, gamma, sat, init, pmax_vals, pol, vals):
+def _sweep_point(prod, reward, discount, progress, r_g, gamma, sat, init, pmax_vals, pol, vals,
+                 tie_tol=None):
     """Solve one (r_g, γ) point exactly (warm start ``pol``/``vals``) and compare with Pmax.
     ``discount`` is γ or a per-choice discount (the potential reward)."""
     ts = time.perf_counter()
-    opt = optimal_policy(prod, reward, discount, init_policy=pol, init_values=vals)
+    opt = optimal_policy(prod, reward, discount, init_policy=pol, init_values=vals,
+                         tie_tol=tie_tol)
     fail = sat & ~positive_satisfaction(prod, opt.policy, progress)
     row = {"r_g": r_g, "gamma": gamma, "fail_all": int(fail.sum()),
            "fail_initial": int((fail & init).sum()), "ties": int(opt.ties.sum()),

@@ -12,8 +12,8 @@ The constants, all computed here on the product:
 * δ(c) = u(x) − Σ P(c, x') u(x') ≥ 0, the satisfaction probability a choice gives up;
   δ_min = the least positive δ (a *losing* choice: δ > tol), +inf if there is none;
 * β = 1 if some progress choice sits at a state with u < 1, else 0; N̄ = the largest expected
-  number of such choices a policy can take (finite: they lie in no end component). We
-  compute N̄ only when β = 0 (then N̄ = 0); otherwise the bound is reported unavailable;
+  number of such choices a policy can take (finite: they lie in no end component), computed by
+  :func:`max_expected_count` on the MDP with its maximal end components collapsed;
 * σ = the Pmax policy of ``pmax``; ε_σ = max (u − P_σ) (0 up to rounding); 𝒞 = σ's accepting
   bottom SCCs; T = the largest expected number of non-progress steps before the next
   progress step inside 𝒞; D(x) = E_σ[τ_𝒞 | τ_𝒞 < ∞] the conditional expected time to reach 𝒞;
@@ -31,10 +31,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from ltlcert.certify.exact import accepting_states, satisfaction
+from ltlcert.errors import ModelError
+from ltlcert.mdp.model import FiniteMDP
 from ltlcert.mdp.product import ProductMDP
+from ltlcert.mdp.qualitative import maximal_end_components
 from ltlcert.mdp.solve import solve_linear
 
-__all__ = ["PotentialBound", "potential_bound", "delta_of"]
+__all__ = ["PotentialBound", "potential_bound", "delta_of", "max_expected_count"]
 
 #: Choices that give up more than this much satisfaction probability are *losing*.
 LOSS_TOL = 1e-9
@@ -89,16 +92,63 @@ def potential_bound(prod: ProductMDP, progress: np.ndarray) -> PotentialBound:
     delta = delta_of(prod, u)
     losing = delta > tol
     delta_min = float(delta[losing].min() - 2.0 * err) if losing.any() else np.inf
-    beta = int((progress & (u[prod.choice_state] < 1.0 - tol)).any())
+    counted = progress & (u[prod.choice_state] < 1.0 - tol)
+    beta = int(counted.any())
     sigma = np.asarray(res.policy, dtype=np.int64)
     p_sigma = satisfaction(prod, sigma, progress)
     eps_sigma = float(np.maximum(u - p_sigma, 0.0).max(initial=0.0)) + err
     T, D = _times(prod, sigma, progress, p_sigma)
-    n_bar = 0.0 if beta == 0 else None
-    b = PotentialBound(None, delta_min, beta, n_bar, eps_sigma, T, D, int(losing.sum()),
-                       "" if beta == 0 else "progress choices at states with Pmax < 1 "
-                       "(β = 1): N̄ is not computed")
+    n_bar = float(max_expected_count(prod, counted).max(initial=0.0)) if beta else 0.0
+    b = PotentialBound(None, delta_min, beta, n_bar, eps_sigma, T, D, int(losing.sum()))
     return PotentialBound(**{**b.to_dict(), "gamma_star": _gamma_star(b)})
+
+
+def max_expected_count(mdp: FiniteMDP, counted: np.ndarray, max_iter: int = 1000) -> np.ndarray:
+    """max_π E_π[number of steps taking a ``counted`` choice], per state (n,).
+
+    Finite when no counted choice lies in an end component (else ModelError). The maximal
+    end components are collapsed (inside one, every state is reached surely at no count) and
+    each node may stop (count 0 from then on); the quotient has no end component, so every
+    policy is absorbing and policy iteration with exact linear solves gives the unique
+    fixpoint v = max(0, max_c [1{c counted} + Σ P(c, ·) v]).
+    """
+    counted = np.asarray(counted, dtype=bool)
+    mecs = maximal_end_components(mdp)
+    if (mecs.choices & counted).any():
+        raise ModelError("a counted choice lies in an end component: its count is unbounded")
+    comp = mecs.state_component
+    lone = comp < 0
+    qid = np.where(lone, 0, comp)
+    qid[lone] = mecs.count + np.arange(int(lone.sum()))
+    n = mecs.count + int(lone.sum())
+    rows = np.flatnonzero(~mecs.choices)                         # choices that leave a MEC
+    node = qid[mdp.choice_state[rows]]
+    sub = mdp.transitions[rows].tocoo()
+    p = sp.csr_matrix((sub.data, (sub.row, qid[sub.col])), shape=(rows.size, n))
+    w = counted[rows].astype(np.float64)
+    v = np.zeros(n)
+    choice = np.full(n, -1)                                       # −1: stop
+    for _ in range(max_iter):
+        q = w + p @ v
+        best = np.full(n, 0.0)
+        np.maximum.at(best, node, q)
+        arg = np.full(n, -1)
+        better = q > v[node] + 1e-12 * max(1.0, float(np.abs(v).max(initial=0.0)))
+        cand = np.flatnonzero(better)
+        # per node, the first choice attaining its best improving q
+        top = cand[q[cand] >= best[node[cand]] - 1e-15]
+        arg[node[top[::-1]]] = top[::-1]
+        improve = arg >= 0
+        if not improve.any():
+            break
+        choice = np.where(improve, arg, choice)
+        act = np.flatnonzero(choice >= 0)
+        a = p[choice[act]][:, act].tocsr()
+        v = np.zeros(n)
+        v[act] = solve_linear(a, w[choice[act]], 1.0)
+    else:
+        raise ModelError(f"max_expected_count: no convergence in {max_iter} iterations")
+    return v[qid]
 
 
 def _gamma_star(b: PotentialBound) -> float | None:

@@ -161,6 +161,13 @@ class PotentialReward:
     gamma: float
     gamma_b: float
 
+    @property
+    def tie_tol(self) -> float:
+        """A tie tolerance on the scale of the values: every value lies in
+        [−max|Φ|, r_g + max|Φ|] (v − Φ with v ∈ [0, r_g], Ng et al.), while max|R|/(1 − γ),
+        ``optimal_policy``'s default scale, grows without bound as γ → 1 once Φ ≠ 0."""
+        return 1e-9 * max(1.0, self.r_g + float(np.abs(self.phi).max(initial=0.0)))
+
 
 def state_potential(prod: ProductMDP, trap: np.ndarray, sweep: np.ndarray,
                     distance: np.ndarray, *, r_g: float, r_n: float,
@@ -208,14 +215,18 @@ def potential_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, sweep
 
 
 def state_distances(positions: np.ndarray, state_letters: np.ndarray,
-                    e_letters: np.ndarray) -> np.ndarray:
+                    e_letters: np.ndarray, block: np.ndarray | None = None) -> np.ndarray:
     """d(s, E_{q,v}) for an abstract MDP whose states have planar ``positions`` (n_s, 2).
 
     E_{q,v} is the set of states whose letter is in ``e_letters[v, q]``; d = 0 where E is
-    empty (as in ``ProductEnv``). Returns (2**m, n_q, n_s).
+    empty (as in ``ProductEnv``). ``block`` (n_s,) int, optional: only states of the same block
+    count (disjoint MDPs side by side). Returns (2**m, n_q, n_s).
     """
     pos = np.asarray(positions, dtype=np.float64)
     pair = np.sqrt(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1))       # (n_s, n_s)
+    if block is not None:
+        block = np.asarray(block)
+        pair = np.where(block[:, None] == block[None, :], pair, np.inf)
     in_e = e_letters[:, :, state_letters]                                     # (V, n_q, n_s)
     big = np.where(in_e[:, :, None, :], pair[None, None], np.inf)             # (V, n_q, s, s'')
     d = big.min(axis=3)

@@ -10,6 +10,11 @@ a failure at a state where the bound holds would be a bug (raised as an error).
 
 Run: ``python -m ltlcert.certify.search --tries 200 --out proofs/counterexamples``;
 replay: ``python -m ltlcert.certify.search --replay FILE.json``.
+
+``--reward-kind potential`` (:func:`search_potential`) searches the same random instances for
+counterexamples to the potential reward (issue 14): a state with Pmax > 0 where its optimum
+satisfies φ with probability 0, at any γ swept; and checks Theorem C (P_π* = Pmax everywhere
+at every swept γ above its bound; a violation raises).
 """
 
 from __future__ import annotations
@@ -25,17 +30,22 @@ from ltlcert.certify.audit import audit_instance, instance_from_mdp
 from ltlcert.certify.bounds import theorem_bound
 from ltlcert.certify.exact import optimal_policy, positive_pmax, positive_satisfaction
 from ltlcert.certify.hypotheses import check_product
-from ltlcert.certify.reward import shaped_reward
+from ltlcert.certify.potential_bound import potential_bound
+from ltlcert.certify.reward import potential_reward, shaped_reward, state_distances
 from ltlcert.errors import ModelError
 from ltlcert.mdp.model import FiniteMDP
 from ltlcert.outputs import atomic_write_text
 
-__all__ = ["FORMULAS", "random_case", "fails_always", "shrink", "search", "replay"]
+__all__ = ["FORMULAS", "random_case", "fails_always", "shrink", "search", "replay",
+           "search_potential", "potential_failures"]
 
 FORMULAS = ("GF(a & X b)", "GF a & GF b", "G(a -> F b)", "GF(a & X X b)", "F(a & F b)",
             "FG a | GF b", "GF a & FG !b", "F(a & F b) | F(b & (!a U (a & b)))")
 HIGH_GAMMAS = (0.99, 0.999)
 R_GS = (1.0, 10.0, 100.0, 1000.0)
+#: Below 1 − γ ≈ 1e-9 the potential reward's exact optimum is no longer reliable in float64
+#: (spurious failures seen at 1 − γ = 1.1e-9 on a case that has none at 3e-9 … 1e-4).
+GAMMA_LIMIT = 4e-8
 
 
 def random_case(rng: np.random.Generator, n: int = 6) -> dict:
@@ -62,31 +72,124 @@ def _mdp(case: dict) -> FiniteMDP:
                      case["labels"])
 
 
+_LDBAS: dict = {}
+
+
 def _instance(case: dict):
     from ltlcert.automata.translate import translate
 
-    return instance_from_mdp("search", _mdp(case), translate(case["formula"]),
+    f = case["formula"]
+    if f not in _LDBAS:
+        _LDBAS[f] = translate(f)
+    return instance_from_mdp("search", _mdp(case), _LDBAS[f],
                              np.array(case["positions"]), r_n=case["r_n"], r_d=case["r_d"])
 
 
-def fails_always(case: dict, gammas=HIGH_GAMMAS, r_gs=R_GS) -> bool:
-    """π* fails somewhere for every (r_g, γ) swept — and Theorem A is never contradicted."""
+def potential_failures(case: dict, gammas=HIGH_GAMMAS, r_g: float = 1.0,
+                       bound: bool = True) -> dict:
+    """Audit the potential reward on one case (or union, :func:`union_case`) at each γ:
+    ``fail`` / ``not_max`` (states with Pmax > 0 and P_π* = 0 / with P_π* < Pmax − 1e-6,
+    summed over γ), per sub-case flags ``sat_cases``, ``fail_cases``, ``not_max_cases``,
+    ``bound`` (Theorem C's γ̂) and ``above_bound`` (γ swept above it). Raises ModelError
+    if Theorem C is contradicted (P_π* < Pmax at a γ above the bound)."""
+    from ltlcert.certify.audit import _pmax_values
+    from ltlcert.certify.exact import satisfaction
+
     inst = _instance(case)
     prod = inst.prod
-    first = shaped_reward(prod, inst.marks, inst.distance, r_g=1.0, r_n=inst.r_n, r_d=inst.r_d)
-    sat = positive_pmax(prod, first.progress)
-    always = bool(sat.any())
-    for r_g in r_gs:
-        sr = shaped_reward(prod, inst.marks, inst.distance, r_g=r_g, r_n=inst.r_n, r_d=inst.r_d)
-        bound = theorem_bound(prod, sr.is_rg, sr.progress, sr.M, r_g, k_max=50)
+    off = np.asarray(case.get("offsets", [0, prod.mdp.n_states]))
+    block = np.searchsorted(off, np.arange(prod.mdp.n_states), side="right") - 1
+    if len(off) > 2:   # distances within each sub-case only
+        inst.distance = state_distances(inst.positions, prod.mdp.label_letters(prod.ldba.aps),
+                                        inst.marks.e_letters, block)
+    which = block[prod.state_s]                                          # sub-case per state
+    per = lambda mask: np.bincount(which[mask], minlength=len(off) - 1) > 0  # noqa: E731
+    progress = shaped_reward(prod, inst.marks, inst.distance, r_g=1.0, r_n=inst.r_n).progress
+    sat = positive_pmax(prod, progress)
+    out = {"fail": 0, "not_max": 0, "above_bound": 0, "bound": None, "sat_cases": per(sat)}
+    fail_any = np.zeros(prod.n_states, bool)
+    short_any = np.zeros(prod.n_states, bool)
+    if sat.any():
+        pb = potential_bound(prod, progress) if bound else None
+        out["bound"] = None if pb is None else pb.gamma_star
+        if pb is not None and pb.gamma_star is not None and pb.gamma_star < 1 - GAMMA_LIMIT:
+            # also check one γ above the bound (Theorem C: P_π* = Pmax there)
+            gammas = sorted({*gammas, 1.0 - (1.0 - pb.gamma_star) / 4})
+        u = _pmax_values(prod)
         for g in gammas:
-            ok = positive_satisfaction(prod, optimal_policy(prod, sr.reward, g).policy,
-                                       sr.progress)
-            fail = sat & ~ok
-            if (fail & (bound.gamma < g)).any():
-                raise ModelError(f"Theorem A contradicted on {case} at r_g={r_g}, γ={g}")
-            always &= bool(fail.any())
-    return always
+            pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep,
+                                  r_g=r_g, r_n=inst.r_n, gamma=g)
+            pol = optimal_policy(prod, pr.reward, pr.discount, tie_tol=pr.tie_tol).policy
+            fail = sat & ~positive_satisfaction(prod, pol, pr.progress)
+            short = u - satisfaction(prod, pol, pr.progress) > 1e-6
+            out["fail"] += int(fail.sum())
+            out["not_max"] += int(short.sum())
+            fail_any |= fail
+            short_any |= short
+            if pb is not None and pb.gamma_star is not None and g > pb.gamma_star:
+                out["above_bound"] += 1
+                if short.any():
+                    raise ModelError(f"Theorem C contradicted at γ={g} (bound "
+                                     f"{pb.gamma_star}) on {case['formula']}")
+    out["fail_cases"], out["not_max_cases"] = per(fail_any), per(short_any)
+    return out
+
+
+def union_case(cases: list[dict]) -> dict:
+    """One case made of several cases of the same formula, side by side (a block-diagonal MDP;
+    distances within each block). Its product is the union of their products, and every
+    theorem about finite products applies to it; the annotation is over the union's letters,
+    which changes marks, levels and E-sets — the potential only — and may find fewer traps."""
+    n = [len(c["succ"]) for c in cases]
+    off = np.concatenate([[0], np.cumsum(n)])
+    succ = [[{int(t) + int(o): p for t, p in d.items()} for d in rows]
+            for c, o in zip(cases, off) for rows in c["succ"]]
+    labels = {k: [int(i) + int(o) for c, o in zip(cases, off) for i in c["labels"][k]]
+              for k in ("a", "b")}
+    pos = np.concatenate([np.asarray(c["positions"]) for c in cases])
+    return {"formula": cases[0]["formula"], "succ": succ, "labels": labels,
+            "positions": pos.tolist(), "r_n": cases[0]["r_n"], "r_d": cases[0]["r_d"],
+            "offsets": off.tolist()}
+
+
+def search_potential(tries: int, seed: int = 0, gammas=HIGH_GAMMAS, batch: int = 250) -> dict:
+    """Search ``tries`` random cases (``random_case``, the distribution of :func:`search`) for
+    counterexamples to the potential reward.
+
+    Pass 1, ``batch`` cases of a formula at a time as one union (:func:`union_case`): the
+    cases whose optimum fails (Pmax > 0, P_π* = 0) or is not maximal (P_π* < Pmax) at some
+    swept γ. Pass 2, each such case alone: Theorem C's bound γ̂ and the optimum at one γ
+    above it (:func:`potential_failures` raises if P_π* < Pmax there). A *counterexample*
+    fails at every γ checked, above its bound included; ``below_bound`` counts the cases that
+    fail only below it (allowed by Theorem C), ``unchecked`` those whose bound is unavailable
+    or too close to 1 for the exact solver in floating point (1 − γ̂ < ``GAMMA_LIMIT``).
+    """
+    rng = np.random.default_rng(seed)
+    groups: dict[str, list[dict]] = {}
+    st = {"tries": tries, "seed": seed, "gammas": list(gammas), "satisfiable": 0,
+          "failing": 0, "not_maximal": 0, "below_bound": 0,
+          "unchecked": 0}
+    for _ in range(tries):
+        case = random_case(rng)
+        groups.setdefault(case["formula"], []).append(case)
+    suspects = []
+    for cases in groups.values():
+        for k in range(0, len(cases), batch):
+            part = cases[k:k + batch]
+            r = potential_failures(union_case(part), gammas, bound=False)
+            st["satisfiable"] += int(r["sat_cases"].sum())
+            st["failing"] += int(r["fail_cases"].sum())
+            st["not_maximal"] += int(r["not_max_cases"].sum())
+            suspects += [part[i] for i in np.flatnonzero(r["fail_cases"] | r["not_max_cases"])]
+    for case in suspects:
+        r = potential_failures(case, gammas)
+        if r["bound"] is None or r["bound"] >= 1 - GAMMA_LIMIT:
+            st["unchecked"] += 1
+        elif r["fail_cases"].any() and r["above_bound"] == 0:
+            st["unchecked"] += 1
+        else:
+            st["below_bound"] += 1   # maximal above the bound (else potential_failures raised)
+    return st
 
 
 def shrink(case: dict) -> dict:
@@ -181,7 +284,11 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="proofs/counterexamples")
     ap.add_argument("--replay", default=None)
+    ap.add_argument("--reward-kind", choices=("paper", "potential"), default="paper")
     args = ap.parse_args(argv)
+    if args.reward_kind == "potential":
+        print(json.dumps(search_potential(args.tries, args.seed)))
+        return 0
     if args.replay:
         res = replay(args.replay)
         print(json.dumps({"formula": json.loads(Path(args.replay).read_text())["formula"],
