@@ -35,7 +35,9 @@ class LtlcertCarEnv(gymnasium.Env):
     Action        ``Box(-1, 1, (2,), float32)``: speed v and steering angle φ (rad);
                   NaN/inf raise ``EnvError``
     Reward        R_p of the paper (DESIGN.md §3): r_d on entering a trap, r_g on a
-                  marked edge (under V before the update), else r_n · d(s, E)
+                  marked edge (under V before the update), else r_n · d(s, E); with
+                  ``task.reward_kind = "potential"`` the potential reward of
+                  ``ltlcert.automata.reward_kinds`` (``info["discount"]`` = Γ; ``gamma``)
     Start         position uniform in the free workspace (outside every region), heading
                   uniform in [-π, π), q from ``q_init`` ("uniform" over non-trap states —
                   the paper's method — or "fixed" = q_0), V all ones;
@@ -56,11 +58,11 @@ class LtlcertCarEnv(gymnasium.Env):
 
     def __init__(self, task: Task | None = None, *, q_init: str = "uniform",
                  max_steps: int = 200, distance_from: str = "s",
-                 end_on_acceptance: bool = True):
+                 end_on_acceptance: bool = True, gamma: float = 0.99):
         self.task = example1_task() if task is None else task
         self._env = ProductEnv(self.task, 1, q_init=q_init, max_steps=max_steps,
                                distance_from=distance_from, auto_reset=False,
-                               end_on_acceptance=end_on_acceptance)
+                               end_on_acceptance=end_on_acceptance, gamma=gamma)
         self.q_init = q_init
         b = self.task.workspace.bounds
         n, m = self._env.n_q, self._env.m
@@ -90,6 +92,8 @@ class LtlcertCarEnv(gymnasium.Env):
         obs, r, term, trunc, info = self._env.step(a)
         out = {k: info[k][0].item() for k in
                ("accepting", "q", "v", "label", "marked", "trap", "round", "distance")}
+        if "discount" in info:   # reward_kind "potential": the transition's discount Γ
+            out["discount"] = float(info["discount"][0])
         return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
 
     def epsilon_options(self) -> tuple[np.ndarray, np.ndarray]:
