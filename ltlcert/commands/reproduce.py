@@ -69,7 +69,9 @@ def register(subparsers) -> None:
     p.add_argument("--grid", default=None, metavar="NXxNYxNT",
                    help="abstraction grid (40x40x24; quick: 20x20x12)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a [ddpg] value for every run, e.g. --set hidden=[256,256]")
+                   help="override a config value for every run: a bare key is a [ddpg] key "
+                        "(--set hidden=[256,256]), a dotted one any experiment key "
+                        "(--set reward.kind=potential --set episode.on_regress=ignore)")
     p.add_argument("--no-audit", action="store_true", help="skip the theorem audit")
     p.add_argument("--no-crossval", action="store_true", help="skip the cross-validation")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -87,10 +89,13 @@ def plan_from_args(args: argparse.Namespace):
     from ltlcert.config import parse_override
     from ltlcert.reproduce.jobs import PAPER_CONFIGS, Plan, quick_plan
 
-    ddpg = {}
+    ddpg, overrides = {}, {}
     for text in args.set:
         k, v = parse_override(text)
-        ddpg[k.removeprefix("ddpg.")] = v
+        if "." in k and not k.startswith("ddpg."):
+            overrides[k] = v
+        else:
+            ddpg[k.removeprefix("ddpg.")] = v
     grid = None
     if args.grid:
         g = parse_grid(args.grid)
@@ -98,7 +103,8 @@ def plan_from_args(args: argparse.Namespace):
     common = dict(configs=tuple(args.configs or PAPER_CONFIGS), seeds=args.seeds,
                   steps=args.steps, seed0=args.seed0, n_eval=args.n_eval,
                   n_tight=args.n_large, horizon=args.horizon, grid=grid,
-                  audit=not args.no_audit, crossval=not args.no_crossval)
+                  audit=not args.no_audit, crossval=not args.no_crossval,
+                  overrides=overrides or None)
     common.update(_batching(args.batch_seeds or []))
     if args.quick:
         plan = quick_plan(**common)

@@ -79,6 +79,9 @@ class Plan:
     horizon: int | None = None          # default: cfg.evaluation.horizon (600)
     grid: tuple[int, int, int] = (40, 40, 24)
     ddpg: Mapping[str, Any] = field(default_factory=dict)   # overrides of [ddpg]
+    # Overrides of other experiment keys, dotted ("reward.kind": "potential"); they enter
+    # every job's config (so its key), and nothing when empty (finished jobs keep their keys).
+    overrides: Mapping[str, Any] = field(default_factory=dict)
     quick: bool = False
     audit: bool = True
     crossval: bool = True
@@ -102,6 +105,10 @@ class Plan:
             raise ConfigError(f"--horizon must be ≥ 2, got {self.horizon}")
         if not self.configs:
             raise ConfigError("--configs names no configuration")
+        for key in self.overrides:
+            if "." not in key or key.startswith("ddpg."):
+                raise ConfigError(f"--set {key}: Plan.overrides takes dotted experiment keys "
+                                  "such as reward.kind ([ddpg] keys go to Plan.ddpg)")
         flags = {"--batch-seeds": self.batch_seeds,
                  **{f"--batch-seeds {n}": k for n, k in self.batch_by_config.items()}}
         for flag, k in flags.items():
@@ -173,7 +180,7 @@ def build_jobs(plan: Plan) -> list[Job]:
     from ltlcert.reproduce.tasks import certify_api
     from ltlcert.rl.ddpg import DDPGConfig
 
-    overrides = {f"ddpg.{k}": v for k, v in plan.ddpg.items()}
+    overrides = {**plan.overrides, **{f"ddpg.{k}": v for k, v in plan.ddpg.items()}}
     overrides["ddpg.threads"] = 1   # one torch thread per worker: jobs run side by side
     jobs: list[Job] = []
     for name in plan.configs:

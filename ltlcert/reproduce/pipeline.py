@@ -33,7 +33,8 @@ def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
                      "horizon": plan.horizon, "grid": list(plan.grid), "ddpg": dict(plan.ddpg),
                      "audit": plan.audit, "crossval": plan.crossval,
                      "batch_seeds": {Path(c).stem: plan.batch_for(Path(c).stem)
-                                     for c in plan.configs}}}
+                                     for c in plan.configs},
+                     **({"overrides": dict(plan.overrides)} if plan.overrides else {})}}
 
 
 def _finished_label(plan: Plan, jobs, done) -> str | None:
