@@ -246,3 +246,29 @@ def test_output_dir_creates_directories_and_names_a_file_in_the_way(tmp_path):
             output_dir(p, "--out")
     assert output_dir(tmp_path / "c", "--work", create=False) == tmp_path / "c"
     assert not (tmp_path / "c").exists()
+
+
+def test_reward_kind_is_validated_and_kept_out_of_default_dicts():
+    """reward.kind = "paper" (the default) is not written, so finished runs keep their job
+    keys; "potential" round-trips with its shaping scale; bad values name the key."""
+    base = load_config("experiments/example1.toml")
+    assert base.reward.kind == "paper"
+    assert "kind" not in base.to_dict()["reward"] and "shaping" not in base.to_dict()["reward"]
+    pot = load_config("experiments/example1.toml", {"reward.kind": "potential",
+                                                    "reward.shaping": 2})
+    d = pot.to_dict()
+    assert d["reward"]["kind"] == "potential" and d["reward"]["shaping"] == 2.0
+    assert config_from_dict(d) == pot
+    for over, message in [({"reward.kind": "shaped"}, "reward.kind must be one of"),
+                          ({"reward.kind": "potential", "reward.shaping": -1},
+                           "reward.shaping must be ≥ 0, got -1"),
+                          ({"reward.shaping": 1.0}, "reward.shaping applies to reward.kind"),
+                          ({"reward.kind": "potential", "reward.shaping": "x"},
+                           "reward.shaping must be a finite number")]:
+        with pytest.raises(ConfigError, match=message):
+            load_config("experiments/example1.toml", over)
+    with pytest.raises(ConfigError, match="episode.on_regress = 'trap'.*set episode.on_regress"):
+        load_config("experiments/example3_case1.toml", {"reward.kind": "potential"})
+    ok = load_config("experiments/example3_case1.toml", {"reward.kind": "potential",
+                                                          "episode.on_regress": "ignore"})
+    assert ok.episode.on_regress == "ignore"

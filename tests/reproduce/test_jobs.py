@@ -180,3 +180,31 @@ def test_reproduce_refuses_a_file_as_output_directory(tmp_path, capsys, flag):
         err = capsys.readouterr().err
         assert f"{flag} {f}: {f} is a file, not a directory" in err
     assert f.read_text() == "" and not (tmp_path / "d" / "jobs").exists()
+
+
+def test_set_takes_dotted_experiment_keys_and_bare_ddpg_keys():
+    """--set reward.kind=potential enters every job's config (new keys); bare keys stay
+    [ddpg] overrides; without dotted keys the jobs are exactly the old ones."""
+    from ltlcert.cli import build_parser
+    from ltlcert.commands.reproduce import command_line, plan_from_args
+
+    argv = ["reproduce", "--configs", "example3_case1", "example5_patrol", "--set",
+            "reward.kind=potential", "--set", "episode.on_regress=ignore", "--set",
+            "hidden=[64,64]"]
+    args = build_parser().parse_args(argv)
+    plan = plan_from_args(args)
+    assert dict(plan.overrides) == {"reward.kind": "potential", "episode.on_regress": "ignore"}
+    assert dict(plan.ddpg) == {"hidden": [64, 64]}
+    assert "--set reward.kind=potential" in command_line(args)
+    jobs = {j.id: j for j in build_jobs(plan)}
+    tr = jobs["train/example3_case1/uniform/s0"].params["config"]
+    assert tr["reward"]["kind"] == "potential" and "on_regress" not in tr["episode"]  # default
+    assert "train/example5_patrol/fixed/s0" in jobs and "audit/example5_patrol" in jobs
+    old = {j.id: j.key for j in build_jobs(Plan(configs=("example3_case1",), seeds=3))}
+    again = plan_from_args(build_parser().parse_args(["reproduce", "--configs",
+                                                      "example3_case1"]))
+    assert {j.id: j.key for j in build_jobs(again)} == old
+    assert jobs["train/example3_case1/uniform/s0"].key != old["train/example3_case1/uniform/s0"]
+    bad = build_parser().parse_args(["reproduce", "--set", "reward.kind=potential"])
+    with pytest.raises(ConfigError, match="episode.on_regress"):
+        build_jobs(plan_from_args(bad))     # example3_case1 has on_regress = "trap"

@@ -77,3 +77,32 @@ def test_terminated_cuts_bootstrap_but_truncated_does_not():
             expect = r + 0.9 * (1 - term) * q2
             assert abs(float(y[k, j]) - float(expect)) < 1e-5
     assert float(y[0, 1]) == 2.0
+
+
+def test_a_per_transition_discount_reaches_the_target():
+    """With a discount column, y = r + Γ(1 − terminated) Q'(s', π'(s')) with each row's Γ; a
+    buffer without the column keeps its layout (R_p runs and checkpoints unchanged)."""
+    cfg = DDPGConfig(hidden=(8, 8), gamma=0.9)
+    agent = DDPG(OD, AD, cfg, n_members=S, seed=0)
+    plain = ReplayBuffer(S, 4, OD, AD)
+    buf = ReplayBuffer(S, 4, OD, AD, discounts=True)
+    assert buf.width == plain.width + 1
+    obs = np.zeros((S, OD), np.float32)
+    for g, term in [(0.5, False), (0.9, False), (0.5, True)]:
+        buf.add(obs, np.zeros((S, AD)), np.ones(S), obs + 1, np.full(S, term),
+                np.zeros(S, bool), np.full(S, g))
+        plain.add(obs, np.zeros((S, AD)), np.ones(S), obs + 1, np.full(S, term),
+                  np.zeros(S, bool))
+    rows = torch.arange(3).repeat(S, 1)
+    b, p = buf.view(rows), plain.view(rows)
+    assert p.discounts is None and torch.equal(b.discounts[0], torch.tensor([0.5, 0.9, 0.5]))
+    y, y_plain = agent.td_target(b), agent.td_target(p)
+    next_q = (y_plain[:, 0] - 1.0) / 0.9           # the same s' in every row
+    torch.testing.assert_close(y[:, 0], 1.0 + 0.5 * next_q)
+    torch.testing.assert_close(y[:, 1], y_plain[:, 1])    # Γ = γ: the same target
+    assert (y[:, 2] == 1.0).all()                         # terminated: no bootstrap
+    with pytest.raises(ConfigError, match="discount column"):
+        plain.add(obs, np.zeros((S, AD)), np.ones(S), obs, np.zeros(S), np.zeros(S),
+                  np.ones(S))
+    with pytest.raises(ConfigError, match="discount column"):
+        buf.add(obs, np.zeros((S, AD)), np.ones(S), obs, np.zeros(S), np.zeros(S))
