@@ -248,3 +248,24 @@ def test_audit_rejects_an_unknown_kind():
     inst, _ = EXAMPLES["lure"]()
     with pytest.raises(ModelError, match="reward_kind"):
         audit_instance(inst, [0.9], [1.0], reward_kind="shaped")
+
+
+def test_audit_command_reward_kind(tmp_path, capsys):
+    from ltlcert.cli import main
+
+    assert main(["audit", "--example", "lure", "--reward-kind", "potential", "--gammas",
+                 "0.5,0.99", "--rg", "10", "--out-dir", str(tmp_path), "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["reward_kind"] == "potential" and res["theorem_C"]["gamma_star"] == 0.0
+    assert [r["fail_all"] for r in res["sweep"]] == [0, 0]
+    assert (tmp_path / "audit_lure_potential.json").exists()
+    assert main(["audit", "experiments/example1.toml", "--grid", "4x4x2", "--samples", "1",
+                 "--gammas", "0.9", "--rg", "10", "--reward-kind", "potential",
+                 "--out-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "reward: potential" in out and "not maximal 0" in out
+    data = json.loads((tmp_path / "audit_example1_potential.json").read_text())
+    assert data["experiment"]["reward"].get("kind") is None   # the config's own kind: paper
+    with pytest.raises(SystemExit):          # argparse names the choices
+        main(["audit", "--example", "lure", "--reward-kind", "shaped"])
+    assert "invalid choice: 'shaped'" in capsys.readouterr().err
