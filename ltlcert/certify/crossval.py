@@ -86,7 +86,7 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     from ltlcert.certify.audit import _pmax_values, write_json
     from ltlcert.certify.exact import optimal_policy, satisfaction
     from ltlcert.certify.paper import AUDIT_HOLD, config_instance
-    from ltlcert.certify.reward import shaped_reward
+    from ltlcert.certify.reward import potential_reward, shaped_reward
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.envs.workspace import initial_states
     from ltlcert.rl.ddpg import DDPGConfig
@@ -109,7 +109,12 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     inst, ab = config_instance(cfg, grid, hold=hold, task=task)
     sr = shaped_reward(inst.prod, inst.marks, inst.distance, r_g=task.r_g, r_n=task.r_n,
                        r_d=task.r_d, trap_semantics="terminate")
-    opt = optimal_policy(inst.prod, sr.reward, gamma)
+    if task.reward_kind == "potential":   # the run's own reward (γ_B of the abstract step)
+        pr = potential_reward(inst.prod, inst.marks, inst.distance, inst.annotated.sweep,
+                              r_g=task.r_g, r_n=task.r_n, gamma=gamma, shaping=task.shaping)
+        opt = optimal_policy(inst.prod, pr.reward, pr.discount, tie_tol=pr.tie_tol)
+    else:
+        opt = optimal_policy(inst.prod, sr.reward, gamma)
     p_star = satisfaction(inst.prod, opt.policy, sr.progress)
     pmax = _pmax_values(inst.prod)
     b = task.workspace.bounds
@@ -120,6 +125,8 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     out = {"run_dir": str(run_dir), "method": meta.get("method"), "steps": meta.get("steps"),
            "gamma_abstraction": gamma, "hold": hold, "horizon": horizon,
            "grid": inst.meta["grid"], "sets": {}}
+    if task.reward_kind != "paper":
+        out["reward_kind"] = task.reward_kind
     seeds = [int(meta.get("seed", 0)) + k for k in range(agent.n_members)]
     maps = {}
     for name, states in (("initial_states", eval_states), ("map", map_states)):

@@ -192,6 +192,26 @@ def search_potential(tries: int, seed: int = 0, gammas=HIGH_GAMMAS, batch: int =
     return st
 
 
+def fails_always(case: dict, gammas=HIGH_GAMMAS, r_gs=R_GS) -> bool:
+    """π* fails somewhere for every (r_g, γ) swept — and Theorem A is never contradicted."""
+    inst = _instance(case)
+    prod = inst.prod
+    first = shaped_reward(prod, inst.marks, inst.distance, r_g=1.0, r_n=inst.r_n, r_d=inst.r_d)
+    sat = positive_pmax(prod, first.progress)
+    always = bool(sat.any())
+    for r_g in r_gs:
+        sr = shaped_reward(prod, inst.marks, inst.distance, r_g=r_g, r_n=inst.r_n, r_d=inst.r_d)
+        bound = theorem_bound(prod, sr.is_rg, sr.progress, sr.M, r_g, k_max=50)
+        for g in gammas:
+            ok = positive_satisfaction(prod, optimal_policy(prod, sr.reward, g).policy,
+                                       sr.progress)
+            fail = sat & ~ok
+            if (fail & (bound.gamma < g)).any():
+                raise ModelError(f"Theorem A contradicted on {case} at r_g={r_g}, γ={g}")
+            always &= bool(fail.any())
+    return always
+
+
 def shrink(case: dict) -> dict:
     """Greedily remove choices, then unreachable-from-nothing states, keeping the failure."""
     case = json.loads(json.dumps(case))
