@@ -158,17 +158,17 @@ def search_potential(tries: int, seed: int = 0, gammas=HIGH_GAMMAS, batch: int =
 
     Pass 1, ``batch`` cases of a formula at a time as one union (:func:`union_case`): the
     cases whose optimum fails (Pmax > 0, P_π* = 0) or is not maximal (P_π* < Pmax) at some
-    swept γ. Pass 2, each such case alone: Theorem C's bound γ̂ and the optimum at one γ
-    above it (:func:`potential_failures` raises if P_π* < Pmax there). A *counterexample*
-    fails at every γ checked, above its bound included; ``below_bound`` counts the cases that
-    fail only below it (allowed by Theorem C), ``unchecked`` those whose bound is unavailable
-    or too close to 1 for the exact solver in floating point (1 − γ̂ < ``GAMMA_LIMIT``).
+    swept γ. Pass 2, each such *suspect* alone: Theorem C's bound γ̂ and the optimum at one γ
+    above it. A counterexample to Theorem C (P_π* < Pmax above γ̂) raises ModelError
+    (:func:`potential_failures`); ``below_bound`` counts the suspects found maximal above
+    their own bound (Theorem C allows failures below it), ``unchecked`` those whose bound is
+    unavailable or too close to 1 for the exact solver in floating point
+    (1 − γ̂ < ``GAMMA_LIMIT``). ``satisfiable``, ``failing`` and ``not_maximal`` count cases.
     """
     rng = np.random.default_rng(seed)
     groups: dict[str, list[dict]] = {}
     st = {"tries": tries, "seed": seed, "gammas": list(gammas), "satisfiable": 0,
-          "failing": 0, "not_maximal": 0, "below_bound": 0,
-          "unchecked": 0}
+          "failing": 0, "not_maximal": 0, "below_bound": 0, "unchecked": 0}
     for _ in range(tries):
         case = random_case(rng)
         groups.setdefault(case["formula"], []).append(case)
@@ -183,9 +183,7 @@ def search_potential(tries: int, seed: int = 0, gammas=HIGH_GAMMAS, batch: int =
             suspects += [part[i] for i in np.flatnonzero(r["fail_cases"] | r["not_max_cases"])]
     for case in suspects:
         r = potential_failures(case, gammas)
-        if r["bound"] is None or r["bound"] >= 1 - GAMMA_LIMIT:
-            st["unchecked"] += 1
-        elif r["fail_cases"].any() and r["above_bound"] == 0:
+        if r["above_bound"] == 0:    # no bound, or one within GAMMA_LIMIT of 1
             st["unchecked"] += 1
         else:
             st["below_bound"] += 1   # maximal above the bound (else potential_failures raised)
