@@ -67,9 +67,11 @@ class Instance:
 
 def instance_from_mdp(name: str, mdp, ldba, positions: np.ndarray, *, r_n: float = -0.1,
                       r_d: float = 0.0, marks: Marks | None = None,
-                      trap_semantics: str = "terminate") -> Instance:
+                      trap_semantics: str = "terminate",
+                      block: np.ndarray | None = None) -> Instance:
     """An :class:`Instance` of a small abstract MDP (annotation over its labels Σ_W, distances
-    between the given state positions; see ``state_distances``)."""
+    between the given state positions — within each ``block`` if given, for disjoint MDPs
+    side by side; see ``state_distances``)."""
     from ltlcert.automata.annotate import annotate
 
     letters = mdp.label_letters(ldba.aps)
@@ -78,7 +80,7 @@ def instance_from_mdp(name: str, mdp, ldba, positions: np.ndarray, *, r_n: float
     ann = annotate(ldba, sigma_w)
     mk = marks_of(ann) if marks is None else marks
     prod = product(mdp, ldba, states=np.arange(mdp.n_states))
-    dist = state_distances(positions, letters, mk.e_letters)
+    dist = state_distances(positions, letters, mk.e_letters, block)
     return Instance(name, prod, ann, mk, dist, np.asarray(positions, float), r_n, r_d,
                     trap_semantics)
 

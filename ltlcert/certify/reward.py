@@ -223,10 +223,13 @@ def state_distances(positions: np.ndarray, state_letters: np.ndarray,
     count (disjoint MDPs side by side). Returns (2**m, n_q, n_s).
     """
     pos = np.asarray(positions, dtype=np.float64)
-    pair = np.sqrt(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1))       # (n_s, n_s)
-    if block is not None:
+    if block is not None:        # one small problem per block (states of a block contiguous)
         block = np.asarray(block)
-        pair = np.where(block[:, None] == block[None, :], pair, np.inf)
+        cuts = np.flatnonzero(np.diff(block)) + 1
+        parts = [state_distances(p, sl, e_letters) for p, sl in
+                 zip(np.split(pos, cuts), np.split(np.asarray(state_letters), cuts))]
+        return np.concatenate(parts, axis=2)
+    pair = np.sqrt(((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1))       # (n_s, n_s)
     in_e = e_letters[:, :, state_letters]                                     # (V, n_q, n_s)
     big = np.where(in_e[:, :, None, :], pair[None, None], np.inf)             # (V, n_q, s, s'')
     d = big.min(axis=3)

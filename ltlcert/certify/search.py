@@ -31,7 +31,7 @@ from ltlcert.certify.bounds import theorem_bound
 from ltlcert.certify.exact import optimal_policy, positive_pmax, positive_satisfaction
 from ltlcert.certify.hypotheses import check_product
 from ltlcert.certify.potential_bound import potential_bound
-from ltlcert.certify.reward import potential_reward, shaped_reward, state_distances
+from ltlcert.certify.reward import potential_reward, shaped_reward
 from ltlcert.errors import ModelError
 from ltlcert.mdp.model import FiniteMDP
 from ltlcert.outputs import atomic_write_text
@@ -81,8 +81,13 @@ def _instance(case: dict):
     f = case["formula"]
     if f not in _LDBAS:
         _LDBAS[f] = translate(f)
+    block = None
+    if "offsets" in case:            # a union (union_case): distances within each sub-case
+        off = np.asarray(case["offsets"])
+        block = np.repeat(np.arange(len(off) - 1), np.diff(off))
     return instance_from_mdp("search", _mdp(case), _LDBAS[f],
-                             np.array(case["positions"]), r_n=case["r_n"], r_d=case["r_d"])
+                             np.array(case["positions"]), r_n=case["r_n"], r_d=case["r_d"],
+                             block=block)
 
 
 def potential_failures(case: dict, gammas=HIGH_GAMMAS, r_g: float = 1.0,
@@ -99,9 +104,6 @@ def potential_failures(case: dict, gammas=HIGH_GAMMAS, r_g: float = 1.0,
     prod = inst.prod
     off = np.asarray(case.get("offsets", [0, prod.mdp.n_states]))
     block = np.searchsorted(off, np.arange(prod.mdp.n_states), side="right") - 1
-    if len(off) > 2:   # distances within each sub-case only
-        inst.distance = state_distances(inst.positions, prod.mdp.label_letters(prod.ldba.aps),
-                                        inst.marks.e_letters, block)
     which = block[prod.state_s]                                          # sub-case per state
     per = lambda mask: np.bincount(which[mask], minlength=len(off) - 1) > 0  # noqa: E731
     progress = shaped_reward(prod, inst.marks, inst.distance, r_g=1.0, r_n=inst.r_n).progress
@@ -152,7 +154,7 @@ def union_case(cases: list[dict]) -> dict:
             "offsets": off.tolist()}
 
 
-def search_potential(tries: int, seed: int = 0, gammas=HIGH_GAMMAS, batch: int = 250) -> dict:
+def search_potential(tries: int, seed: int = 0, gammas=HIGH_GAMMAS, batch: int = 100) -> dict:
     """Search ``tries`` random cases (``random_case``, the distribution of :func:`search`) for
     counterexamples to the potential reward.
 

@@ -235,8 +235,9 @@ def test_theorem_c_on_random_cases():
 
 def test_random_search_finds_no_counterexample():
     """10,000 random cases of the paper search's distribution (counts in proofs/findings.md
-    F7): none fails above its bound (potential_failures raises), few fail at γ = 0.999."""
-    st_ = search_potential(10_000, seed=0, gammas=(0.999,))
+    F7): none fails above its bound (potential_failures raises), few fail at γ ∈ {0.99, 0.999}
+    (the same counts as ``python -m ltlcert.certify.search --reward-kind potential``)."""
+    st_ = search_potential(10_000, seed=0)
     assert st_["tries"] == 10_000 and st_["satisfiable"] > 5_000
     # a failing case (P_π* = 0 < Pmax) is not maximal; every such case was re-audited alone
     assert st_["failing"] <= st_["not_maximal"] == st_["below_bound"] + st_["unchecked"]
