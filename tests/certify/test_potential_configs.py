@@ -37,3 +37,27 @@ def test_both_kinds_on_the_configs(name):
         lure = [r for r in paper["sweep"] if r["gamma"] == 0.7][0]
         assert lure["fail_all"] > lure["ties_at_failures"]
         assert [r for r in pot["sweep"] if r["gamma"] == 0.7][0]["fail_all"] == 0
+
+
+def test_the_patrol_uses_v_and_a_trap():
+    """example5_patrol: m = 2 acceptance sets (V matters), two non-trap automaton states (so
+    q_init = "uniform" differs from "fixed"), and c is a trap; a trace that keeps visiting a and
+    b succeeds, one that stops after a round or enters c fails (evaluate's criterion)."""
+    import numpy as np
+
+    from ltlcert.config import build_task
+    from ltlcert.rl.evaluate import success_criterion
+
+    task = build_task(load_config("experiments/example5_patrol.toml"))
+    ldba, ann = task.ldba, task.annotated
+    assert ldba.n_acc == 2 and int((~np.asarray(ann.trap)).sum()) == 2
+    c = 1 << ldba.aps.index("c")
+    assert all(ann.trap[ldba.next[q, c]] for q in range(ldba.n_states))
+    h = 600
+    hits = np.zeros((3, h, 2), bool)
+    hits[0, 350, 0] = hits[0, 500, 1] = True          # both sets in the second half
+    hits[1, 100, 0] = hits[1, 200, 1] = True          # one round, then it stopped
+    hits[2] = hits[0]
+    trap = np.zeros((3, h), bool)
+    trap[2, 550] = True                               # ... and then entered c
+    assert success_criterion(hits, trap).tolist() == [True, False, False]
