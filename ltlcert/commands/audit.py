@@ -44,6 +44,9 @@ def register(subparsers) -> None:
     p.add_argument("--trap-semantics", choices=("terminate", "absorb"), default="terminate",
                    help="terminate: entering a trap pays r_d once and ends the run (Algorithm "
                         "2, the training env); absorb: trap states keep paying r_d")
+    p.add_argument("--reward-kind", choices=("paper", "potential"), default=None,
+                   help="reward to audit: R_p (paper) or the potential reward of issue 14 "
+                        "(default: the config's reward.kind; paper for --example)")
     p.add_argument("--out-dir", default=None, help="write audit_<name>.json/.png here")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -82,9 +85,12 @@ def _audit_example(args, gammas: list[float], r_gs: list[float] | None) -> dict:
     from ltlcert.certify.examples import EXAMPLES
 
     inst, _ = EXAMPLES[args.example]()
-    res = audit_instance(inst, gammas, [10.0, 100.0] if r_gs is None else r_gs)
+    kind = args.reward_kind or "paper"
+    res = audit_instance(inst, gammas, [10.0, 100.0] if r_gs is None else r_gs,
+                         reward_kind=kind)
     if args.out_dir:
-        write_json(res, f"{args.out_dir}/audit_{args.example}.json")
+        suffix = "" if kind == "paper" else f"_{kind}"
+        write_json(res, f"{args.out_dir}/audit_{args.example}{suffix}.json")
     return res
 
 
@@ -96,7 +102,8 @@ def _audit_config(args, gammas: list[float], r_gs: list[float] | None) -> dict:
     cfg = load_config(args.config)
     grid = parse_grid(args.grid, tuple(cfg.workspace.bounds))
     return audit_config(cfg, gammas, r_gs, grid=grid, hold=args.hold, samples=args.samples,
-                        trap_semantics=args.trap_semantics, out_dir=args.out_dir)
+                        trap_semantics=args.trap_semantics, out_dir=args.out_dir,
+                        reward_kind=args.reward_kind)
 
 
 def _print(res: dict) -> None:
@@ -107,12 +114,16 @@ def _print(res: dict) -> None:
     print(f"  hypotheses: H_A {cell(a['H_A'])}, H_P {cell(res['H_P'])}, Proposition P "
           f"{cell(a['proposition_P'])}; H_C fails at {res['H_C_fails_at']} states")
     print("  constants: " + ", ".join(f"{k} = {cell(v)}" for k, v in res["constants"].items()))
+    if res["reward_kind"] != "paper":
+        print(f"  reward: {res['reward_kind']}; Theorem C constants: "
+              + ", ".join(f"{k} = {cell(v)}" for k, v in (res.get("theorem_C") or {}).items()))
     print("\n  Bounds of the proof and the empirical γ* (the least γ of the sweep from which "
           "π* never fails)")
     print(table(["r_g", "proof: γ* ≤", "proof: r_g >", "empirical γ*"],
                 [[cell(b["r_g"]), b["gamma_star_bound"], b["rg_star_bound"],
                   res["gamma_star_empirical"][str(b["r_g"])]] for b in res["bounds"]]))
     print("\n  Sweep: states where π* fails to satisfy φ although Pmax > 0")
-    print(table(["r_g", "γ", "π* fails", "of them initial", "max Pmax − P_π*"],
+    print(table(["r_g", "γ", "π* fails", "of them initial", "max Pmax − P_π*",
+                 "not maximal"],
                 [[cell(r["r_g"]), r["gamma"], r["fail_all"], r["fail_initial"],
-                  r.get("max_gap")] for r in res["sweep"]]))
+                  r.get("max_gap"), r.get("not_max_all", "–")] for r in res["sweep"]]))

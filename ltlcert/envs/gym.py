@@ -99,7 +99,9 @@ class LtlcertCarEnv(gymnasium.Env):
                   clipped to the box; NaN/inf, a wrong shape, None, strings or booleans
                   raise ``EnvError``
     Reward        R_p of the paper (DESIGN.md §3): r_d on entering a trap, r_g on a
-                  marked edge (under V before the update), else r_n · d(s, E)
+                  marked edge (under V before the update), else r_n · d(s, E); with
+                  ``task.reward_kind = "potential"`` the potential reward of
+                  ``ltlcert.automata.reward_kinds`` (``info["discount"]`` = Γ; ``gamma``)
     Start         position uniform in the free workspace (outside every region), heading
                   uniform in [-π, π), q from ``q_init`` ("uniform" over non-trap states —
                   the paper's method — or "fixed" = q_0), V all ones;
@@ -125,13 +127,14 @@ class LtlcertCarEnv(gymnasium.Env):
     def __init__(self, task: Task | None = None, *, config: Any = None,
                  q_init: str | None = None, max_steps: int | None = None,
                  distance_from: str | None = None, end_on_acceptance: bool | None = None,
-                 on_regress: str | None = None, render_mode: str | None = None):
+                 on_regress: str | None = None, render_mode: str | None = None,
+                 gamma: float = 0.99):
         self.task, kw = env_settings(task, config, q_init=q_init, max_steps=max_steps,
                                      distance_from=distance_from,
                                      end_on_acceptance=end_on_acceptance,
                                      on_regress=on_regress)
         self.render_mode = _check_render_mode(render_mode)
-        self._env = ProductEnv(self.task, 1, auto_reset=False, **kw)
+        self._env = ProductEnv(self.task, 1, auto_reset=False, gamma=gamma, **kw)
         self.q_init = kw["q_init"]
         self.metadata = {**self.metadata, "render_fps": round(1 / self.task.dt)}
         self.observation_space = _observation_space(self._env)
@@ -163,6 +166,8 @@ class LtlcertCarEnv(gymnasium.Env):
         a = as_action_array(action, (2,)).reshape(1, 2)
         obs, r, term, trunc, info = self._env.step(a)
         out = {k: info[k][0].item() for k in _INFO_KEYS}
+        if "discount" in info:   # reward_kind "potential": the transition's discount Γ
+            out["discount"] = float(info["discount"][0])
         return obs[0], float(r[0]), bool(term[0]), bool(trunc[0]), out
 
     def render(self) -> np.ndarray | None:
