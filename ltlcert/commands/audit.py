@@ -120,7 +120,7 @@ def _print(res: dict) -> None:
     print("\n  Bounds of the proof and the empirical γ* (the least γ of the sweep from which "
           "π* never fails)")
     print(table(["r_g", "proof: γ* ≤", "proof: r_g >", "empirical γ*"],
-                [[cell(b["r_g"]), b["gamma_star_bound"], b["rg_star_bound"],
+                [[cell(b["r_g"]), b["gamma_star_bound"], b.get("rg_star_bound"),
                   res["gamma_star_empirical"][str(b["r_g"])]] for b in res["bounds"]]))
     print("\n  Sweep: states where π* fails to satisfy φ although Pmax > 0")
     print(table(["r_g", "γ", "π* fails", "of them initial", "max Pmax − P_π*",

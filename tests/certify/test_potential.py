@@ -264,7 +264,9 @@ def test_audit_command_reward_kind(tmp_path, capsys):
                  "--gammas", "0.9", "--rg", "10", "--reward-kind", "potential",
                  "--out-dir", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "reward: potential" in out and "not maximal 0" in out
+    assert "reward: potential" in out and out.splitlines()[-3].split()[-2:] == ["not",
+                                                                                 "maximal"]
+    assert out.splitlines()[-1].split() == ["10", "0.9", "0", "0", "0", "0"]   # nowhere
     data = json.loads((tmp_path / "audit_example1_potential.json").read_text())
     assert data["experiment"]["reward"].get("kind") is None   # the config's own kind: paper
     with pytest.raises(SystemExit):          # argparse names the choices
