@@ -28,6 +28,14 @@ model names with whitespace or quotes (or a label starting with ``[``, ``{`` or 
 would read back as rewards, observations or exit rates) cannot be written (``DRNError``).
 Non-integer action names are numbered in order of first appearance. DRN lists the labels of
 each state, so a label that holds in no state is not written (as in Storm).
+
+Reward model names: Storm writes each name followed by one space, so the unnamed reward
+structure of a PRISM model (``rewards ... endrewards``) is an empty name: ``"named  "``
+declares ``named`` and ``""``, and a line of one space declares ``""`` alone. A names line
+that ends with a space is read that way (as Storm reads it back); any other line is split on
+whitespace. ltlcert keeps the empty name as the reward model ``""`` and writes it back in
+Storm's layout. Indices (states, successors, integer action labels) must be below 2**63;
+larger ones are refused with the line (``DRNError``), never left to overflow.
 """
 
 from __future__ import annotations
@@ -47,6 +55,8 @@ from ltlcert.mdp.model import ROW_SUM_TOLERANCE, FiniteMDP
 __all__ = ["read_drn", "write_drn", "drn_text", "check_drn_target"]
 
 _SUPPORTED = {"MDP", "DTMC"}
+_INT = re.compile(r"[0-9]+")        # str.isdigit also accepts "²", which int() refuses
+_INT_LIMIT = 2 ** 63                # indices are stored as int64
 
 
 def read_drn(source: str | os.PathLike) -> FiniteMDP:
@@ -106,6 +116,10 @@ class _Parser:
         section = None
         for i, raw in enumerate(lines, start=1):
             line = raw.strip()
+            if section == "reward_models" and not line.startswith(("@", "//")) and raw:
+                self.reward_names += self.reward_line(raw, i)
+                section = "reward_names_read"
+                continue
             if not line or line.startswith("//"):
                 continue
             if line.startswith("@"):
@@ -120,9 +134,7 @@ class _Parser:
                 self.header[key] = value.strip() or None
                 section = key
                 continue
-            if section == "reward_models":
-                self.reward_names += line.split()
-            elif section == "parameters":
+            if section == "parameters":
                 raise self.error(f"parametric models are not supported (parameters: {line})", i)
             elif section in {"nr_states", "nr_choices"} and self.header[section] is None:
                 self.header[section] = line
@@ -132,13 +144,21 @@ class _Parser:
                 raise self.error(f"unexpected line {line!r} in the header", i)
         raise self.error("missing @model section", len(lines) or None)
 
+    def reward_line(self, raw: str, line: int) -> list[str]:
+        """The names of ``@reward_models`` (module docstring: Storm's trailing spaces)."""
+        raw = raw.rstrip("\r\n")
+        names = raw[:-1].split(" ") if raw.endswith(" ") else raw.split()
+        if len(set(names)) != len(names):
+            raise self.error(f"reward model names repeat: {names!r}", line)
+        return names
+
     def check_header(self, line: int) -> None:
         kind = self.header.get("type")
         if kind not in _SUPPORTED:
             raise self.error(f"unsupported model type {kind!r}; ltlcert reads MDP and DTMC", line)
         for key in ("nr_states", "nr_choices"):
             value = self.header.get(key)
-            if value is not None and not value.isdigit():
+            if value is not None and not _INT.fullmatch(value):
                 raise self.error(f"@{key} must be a nonnegative integer, got {value!r}", line)
         if self.header.get("nr_states") is None:
             raise self.error("missing @nr_states", line)
@@ -181,10 +201,11 @@ class _Parser:
                 if not choice_line:
                     raise self.error("a transition before the first action", lineno)
                 target, _, prob = line.partition(":")
-                if not target.strip().isdigit():
+                if not _INT.fullmatch(target.strip()):
                     raise self.error(f"expected 'successor : probability', got {line!r}", lineno)
+                cols.append(self.index(target.strip(), "successor", lineno,
+                                       int(self.header["nr_states"])))
                 rows.append(len(choice_line) - 1)
-                cols.append(int(target))
                 vals.append(self.number(prob.strip(), lineno))
             else:
                 raise self.error(f"expected 'state', 'action' or 'successor : probability', "
@@ -192,9 +213,17 @@ class _Parser:
         return self.build(state_reward, labels, initial, choice_start, choice_reward,
                           choice_line, actions, rows, cols, vals, len(lines))
 
+    def index(self, token: str, what: str, lineno: int, limit: int = _INT_LIMIT) -> int:
+        """A nonnegative integer below ``limit`` (DRNError with the line otherwise)."""
+        value = int(token)
+        if value >= limit:
+            raise self.error(f"{what} {token if len(token) <= 30 else token[:27] + '...'} out of "
+                             f"range 0..{limit - 1}", lineno)
+        return value
+
     def state_line(self, rest: str, lineno: int, expected: int):
         tokens = rest.split(maxsplit=1)
-        if not tokens or not tokens[0].isdigit():
+        if not tokens or not _INT.fullmatch(tokens[0]):
             raise self.error("expected 'state <index> [rewards] labels'", lineno)
         state = int(tokens[0])
         if state != expected:
@@ -220,8 +249,8 @@ class _Parser:
         name, _, tail = rest.strip().partition(" ")
         if not name:
             raise self.error("expected 'action <label> [rewards]'", lineno)
-        if name.isdigit():
-            action = int(name)
+        if _INT.fullmatch(name):
+            action = self.index(name, "action label", lineno)
         else:
             action = self.action_names.setdefault(name, len(self.action_names))
         reward, tail = self.bracket(tail.strip(), "action", lineno)
@@ -292,7 +321,7 @@ def drn_text(mdp: FiniteMDP) -> str:
 # quotes are stripped on reading); a label must not start like a state's rewards "[",
 # observations "{" or exit rate "!".
 _LABEL = re.compile(r'[^\s"\[{!][^\s"]*')
-_REWARD = re.compile(r'[^\s"]+')
+_REWARD = re.compile(r'[^\s"]*')      # "" is Storm's unnamed reward structure
 
 
 def _check_labels(mdp: FiniteMDP, source: str | None) -> None:
@@ -316,8 +345,10 @@ def _check_names(mdp: FiniteMDP, source: str | None) -> None:
 def _drn_text(mdp: FiniteMDP, source: str | None) -> str:
     _check_labels(mdp, source)
     names = sorted(mdp.rewards)
+    # Storm's layout (each name followed by a space) only where an unnamed model needs it.
+    header = "".join(f"{n} " for n in names) if "" in names else " ".join(names)
     out = ["// Exported by ltlcert", "@type: MDP", "@parameters", "", "@reward_models",
-           " ".join(names), "@nr_states", str(mdp.n_states), "@nr_choices", str(mdp.n_choices),
+           header, "@nr_states", str(mdp.n_states), "@nr_choices", str(mdp.n_choices),
            "@model"]
     t = mdp.transitions
     state_labels: list[list[str]] = [[] for _ in range(mdp.n_states)]

@@ -125,7 +125,18 @@ GOOD = "state 0 init\n\taction 0\n\t\t1 : 1\nstate 1\n\taction 0\n\t\t1 : 1\n"
     (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t1 : x\nstate 1"),
      r"line 13: expected a number, got 'x'"),
     (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t7 : 1\nstate 1"),
-     r"line 12: successor 7 out of range 0..1"),
+     r"line 13: successor 7 out of range 0..1"),
+    # Integers that do not fit an int64 are refused with their line, not an OverflowError.
+    (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", f"\t\t{2**63} : 1\nstate 1"),
+     rf"line 13: successor {2**63} out of range 0..1"),
+    (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", f"\t\t{10**40} : 1\nstate 1"),
+     r"line 13: successor 10{26}\.\.\. out of range 0..1"),
+    (HEAD + GOOD.replace("action 0\n\t\t1", f"action {2**63}\n\t\t1", 1),
+     rf"line 12: action label {2**63} out of range 0..{2**63 - 1}"),
+    (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t\u00b2 : 1\nstate 1"),
+     r"line 13: expected 'successor : probability'"),
+    (HEAD.replace("@nr_states\n2", "@nr_states\n\u00b2") + GOOD,
+     r"@nr_states must be a nonnegative integer"),
     (HEAD + GOOD.replace("state 1", "state 2"), r"line 14: states must be listed in order"),
     (HEAD + "\taction 0\n" + GOOD, r"line 11: an action before the first state"),
     (HEAD + GOOD + "bogus\n", r"line 17: expected 'state', 'action'"),
@@ -145,6 +156,76 @@ def test_malformed_files_name_the_line(text, match):
     with pytest.raises(DRNError, match=match) as info:
         read_drn(text)
     assert isinstance(info.value, LtlcertError)
+
+
+def test_an_action_label_below_2_63_is_kept():
+    text = HEAD + GOOD.replace("action 0\n\t\t1", f"action {2**63 - 1}\n\t\t1", 1)
+    assert read_drn(text).actions.tolist() == [2**63 - 1, 0]
+
+
+def test_the_cli_reports_an_overflowing_index_in_one_line(tmp_path, capsys):
+    from ltlcert.cli import main
+
+    (tmp_path / "m.drn").write_text(HEAD + GOOD.replace("\t\t1 : 1\nstate 1",
+                                                        f"\t\t{2**64} : 1\nstate 1"))
+    assert main(["mdp", "pmax", str(tmp_path / "m.drn"), "--ltl", "F goal"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "m.drn, line 13: successor" in err and "Traceback" not in err
+
+
+PRISM = """mdp
+module m
+  s : [0..3] init 0;
+  [a] s=0 -> 0.5:(s'=1) + 0.5:(s'=2);
+  [b] s=0 -> 1:(s'=3);
+  [] s>0 -> 1:(s'=s);
+endmodule
+label "goal" = s=2 | s=3;
+rewards
+  s=0 : 1;
+  [a] true : 2;
+endrewards
+rewards "cost"
+  [b] true : 3;
+  s=1 : 0.25;
+endrewards
+"""
+
+
+@pytest.mark.parametrize("named", [True, False])
+def test_storms_export_with_an_unnamed_reward_structure_round_trips(tmp_path, named):
+    # PRISM's `rewards ... endrewards` has the empty name; Storm writes the names line as
+    # "cost  " (each name and a space), or " " when the unnamed structure is the only one.
+    prism = PRISM if named else PRISM.split('rewards "cost"')[0]
+    (tmp_path / "m.prism").write_text(prism)
+    sm = stormpy.build_model(stormpy.parse_prism_program(str(tmp_path / "m.prism")))
+    assert sorted(sm.reward_models) == (["", "cost"] if named else [""])
+    stormpy.io.export_to_drn(sm, str(tmp_path / "s.drn"))
+    names_line = (tmp_path / "s.drn").read_text().split("@reward_models\n")[1].split("\n")[0]
+    assert names_line == ("cost  " if named else " ")
+    m = read_drn(tmp_path / "s.drn")
+    assert sorted(m.rewards) == sorted(sm.reward_models)
+    # Storm's vectors, state rewards folded into every choice (as Storm does).
+    state_of = np.repeat(np.arange(sm.nr_states), np.diff(m.row_groups))
+    for name, rm in sm.reward_models.items():
+        want = np.zeros(sm.nr_choices)
+        if rm.has_state_rewards:
+            want += np.array(rm.state_rewards)[state_of]
+        if rm.has_state_action_rewards:
+            want += np.array(rm.state_action_rewards)
+        np.testing.assert_allclose(m.rewards[name], want, rtol=0, atol=0)
+    np.testing.assert_allclose(m.rewards[""], [1 + 2, 1 + 0, 0, 0, 0])
+    # ... and its answers ("R" alone names the unnamed model when it is the only one).
+    props = ['R{"cost"}max=? [ F "goal" ]'] if named else ['Rmax=? [ F "goal" ]']
+    for prop in props:
+        np.testing.assert_allclose(storm_check(m, prop), storm_check(sm, prop), rtol=1e-12)
+    # Back out through our writer: Storm reads it and we read it, unchanged.
+    write_drn(m, tmp_path / "m.drn")
+    sm2 = stormpy.build_model_from_drn(str(tmp_path / "m.drn"))
+    assert sorted(sm2.reward_models) == sorted(sm.reward_models)
+    for prop in props:
+        np.testing.assert_allclose(storm_check(sm2, prop), storm_check(sm, prop), rtol=1e-12)
+    same(m, read_drn(tmp_path / "m.drn"))
 
 
 def test_missing_file_names_it(tmp_path):
