@@ -21,17 +21,21 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from itertools import product as cartesian
 from typing import Callable, Hashable, Sequence
 
 import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from ltlcert.automata.budget import Work
 from ltlcert.automata.ldba import LDBA, check_acc_sets
 from ltlcert.errors import TranslationLimitError
 
-__all__ = ["LazyName", "Raw", "explore", "postprocess", "product", "degeneralize", "to_ldba",
-           "accepting_sccs", "single_sink", "strong_components", "reachable"]
+__all__ = ["LazyName", "Raw", "explore", "postprocess", "product", "conjunction",
+           "degeneralize", "to_ldba",
+           "accepting_sccs", "accepting_sccs_edges", "single_sink", "strong_components",
+           "reachable"]
 
 
 class LazyName:
@@ -72,15 +76,18 @@ class Raw:
 
 def explore(init: Hashable, letter_fn: Callable, n_letters: int, m: int, budget: int, *,
             name_fn: Callable = str, det_fn: Callable | None = None,
-            eps_fn: Callable | None = None, what: str = "automaton") -> Raw:
+            eps_fn: Callable | None = None, what: str = "automaton",
+            work: Work | None = None) -> Raw:
     """Breadth-first construction from ``init``.
 
     ``letter_fn(key, σ) -> (key', marks)``; ``eps_fn(key) -> iterable of keys``;
     ``det_fn(key) -> bool`` (default: every state in Q_D). Raises
-    :class:`TranslationLimitError` once more than ``budget`` states are created, or when
-    ``m`` exceeds :data:`~ltlcert.automata.ldba.MAX_ACC_SETS` (a product's sets add up).
+    :class:`TranslationLimitError` once more than ``budget`` states are created, when a row
+    would take ``work`` past its limit (one step per letter), or when ``m`` exceeds
+    :data:`~ltlcert.automata.ldba.MAX_ACC_SETS` (a product's sets add up).
     """
     check_acc_sets(m, f"the {what}", TranslationLimitError)
+    work = work or Work(1 << 62)
     index: dict[Hashable, int] = {init: 0}
     keys: list[Hashable] = [init]
     nxt: list[list[int]] = []
@@ -101,6 +108,7 @@ def explore(init: Hashable, letter_fn: Callable, n_letters: int, m: int, budget:
     i = 0
     while i < len(keys):
         key = keys[i]
+        work.charge(n_letters, f"the {what}")
         row_n, row_b = [], []
         for s in range(n_letters):
             k2, b = letter_fn(key, s)
@@ -202,17 +210,22 @@ def accepting_sccs(next_: np.ndarray, bits: np.ndarray, m: int,
     ``edge_ok`` (n, L) bool restricts the letter edges considered (default: all).
     """
     n, L = next_.shape
-    ok = np.ones_like(next_, dtype=bool) if edge_ok is None else edge_ok
-    src = np.repeat(np.arange(n), L)[ok.ravel()]
-    dst = next_.ravel()[ok.ravel()]
+    ok = (np.ones_like(next_, dtype=bool) if edge_ok is None else edge_ok).ravel()
+    return accepting_sccs_edges(n, np.repeat(np.arange(n), L)[ok], next_.ravel()[ok],
+                                bits.ravel()[ok], m)
+
+
+def accepting_sccs_edges(n: int, src: np.ndarray, dst: np.ndarray, bits: np.ndarray,
+                         m: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`accepting_sccs` of a multigraph given by its edges ``src → dst`` with marks
+    ``bits`` (each (E,) int)."""
     comp = strong_components(n, src, dst)
-    internal = (comp[:, None] == comp[next_]) & ok
-    full = (1 << m) - 1
+    internal = comp[src] == comp[dst]
     covered = np.zeros(n, dtype=np.int64)
-    np.bitwise_or.at(covered, comp[np.nonzero(internal)[0]], bits[internal])
+    np.bitwise_or.at(covered, comp[src[internal]], bits[internal])
     has_internal = np.zeros(n, dtype=bool)
-    has_internal[comp[np.nonzero(internal)[0]]] = True
-    acc_comp = has_internal & (covered == full)
+    has_internal[comp[src[internal]]] = True
+    acc_comp = has_internal & (covered == (1 << m) - 1)
     return comp, acc_comp[comp]
 
 
@@ -319,7 +332,7 @@ def _join(op: str, a: str, b: str) -> str:
     return f"{wrap(a)} {op} {wrap(b)}"
 
 
-def product(a: Raw, b: Raw, mode: str, budget: int) -> Raw:
+def product(a: Raw, b: Raw, mode: str, budget: int, work: Work | None = None) -> Raw:
     """Synchronous product of two deterministic automata.
 
     ``mode="and"``: intersection, marks of ``b`` shifted above those of ``a`` (m = m_a + m_b).
@@ -338,10 +351,98 @@ def product(a: Raw, b: Raw, mode: str, budget: int) -> Raw:
     return explore((a.initial, b.initial), letter_fn, a.next.shape[1],
                    a.m + b.m if mode == "and" else 1, budget,
                    name_fn=lambda k: _join(op, a.names[k[0]], b.names[k[1]]),
-                   what="product automaton")
+                   what="product automaton", work=work)
 
 
-def degeneralize(a: Raw, budget: int) -> Raw:
+def _productive(raw: Raw) -> np.ndarray:
+    """(n,) bool: the states with a nonempty language."""
+    _, acc_state = accepting_sccs(raw.next, raw.bits, raw.m)
+    src, dst = _edges(raw, True)
+    return reachable(raw.n, dst, src, np.flatnonzero(acc_state))
+
+
+def conjunction(parts: Sequence[Raw], budget: int, work: Work | None = None) -> Raw:
+    """An LDBA of the intersection of LDBAs (compositional: no tableau of the whole formula).
+
+    Q_D is the synchronous product of the parts' Q_D, with their acceptance sets side by side
+    (m = Σ m_i). A Q_N state is a tuple (T_1, …, T_k) of ε-closed sets of live states of
+    the parts: T_i is every state part i can be in after the prefix read so far, each part
+    jumping whenever it likes. The tuples of states reachable after a prefix are exactly
+    the product T_1 × … × T_k (the parts read the word independently), so this is the
+    subset construction of the product restricted to the runs that have not yet put every
+    part in its Q_D, and its ε-edges go to every tuple of T_1 ∩ Q_D × … × T_k ∩ Q_D. Sound:
+    each such tuple is reached by some run of every part on the prefix. Complete: an
+    accepting run of the product has all parts in Q_D from some time on, and at that time
+    its tuple is one of those ε-targets. A Q_N state in which no part still has a Q_N state
+    is dead (its all-Q_D tuples were ε-targets one step earlier). Strong-fairness
+    conjunctions stay small this way: ``(GF a1 -> GF b1) & … & (GF a5 -> GF b5)`` has one
+    Q_N state and 32 Q_D states, where the tableau route expands 243 alternatives per
+    letter.
+    """
+    work = work or Work(1 << 62)
+    k, L = len(parts), parts[0].next.shape[1]
+    live = [_productive(p).tolist() for p in parts]
+    nxt = [p.next.tolist() for p in parts]
+    bits = [p.bits.tolist() for p in parts]
+    det = [p.det.tolist() for p in parts]
+    eps = [p.eps for p in parts]
+    shift = np.cumsum([0] + [p.m for p in parts]).tolist()
+    dead_d, dead_n = ("sink",), ("N-sink",)
+
+    def close(i: int, states) -> frozenset:
+        out = {q for q in states if live[i][q]}
+        out.update(t for q in list(out) if not det[i][q] for t in eps[i][q] if live[i][t])
+        return frozenset(out)
+
+    def letter_fn(key, s):
+        if key[0] == "D":
+            t = tuple(nxt[i][q][s] for i, q in enumerate(key[1]))
+            if not all(live[i][q] for i, q in enumerate(t)):
+                return dead_d, 0
+            return ("D", t), sum(bits[i][q][s] << shift[i] for i, q in enumerate(key[1]))
+        if key[0] == "N":
+            work.charge(sum(map(len, key[1])), "the conjunction automaton")
+            sets = tuple(close(i, {nxt[i][q][s] for q in T}) for i, T in enumerate(key[1]))
+            return _n_key(sets), 0
+        return key, 0
+
+    def _n_key(sets):
+        if not all(sets) or all(det[i][q] for i, T in enumerate(sets) for q in T):
+            return dead_n
+        return ("N", sets)
+
+    def eps_fn(key):
+        if key[0] != "N":
+            return ()
+        d_sets = [sorted(q for q in T if det[i][q]) for i, T in enumerate(key[1])]
+        work.charge(int(np.prod([len(d) for d in d_sets], dtype=np.float64)) + 1,
+                    "the conjunction automaton")
+        return [("D", t) for t in cartesian(*d_sets)]
+
+    def name_fn(key):
+        if key[0] in ("sink", "N-sink"):
+            return "false"
+        if key[0] == "D":
+            return " & ".join(_wrap(parts[i].names[q]) for i, q in enumerate(key[1]))
+        return " & ".join(_wrap(" | ".join(_wrap(parts[i].names[q]) for q in sorted(T)))
+                          for i, T in enumerate(key[1]))
+
+    initial = tuple(p.initial for p in parts)
+    if not all(live[i][q] for i, q in enumerate(initial)):
+        return single_sink(shift[-1], L)
+    init = (("D", initial) if all(det[i][q] for i, q in enumerate(initial))
+            else _n_key(tuple(close(i, [q]) for i, q in enumerate(initial))))
+    return explore(init, letter_fn, L, shift[-1], budget, name_fn=name_fn,
+                   det_fn=lambda key: key[0] in ("D", "sink"), eps_fn=eps_fn,
+                   what="conjunction automaton", work=work)
+
+
+def _wrap(name) -> str:
+    name = str(name)
+    return name if name.replace("_", "").isalnum() else f"({name})"
+
+
+def degeneralize(a: Raw, budget: int, work: Work | None = None) -> Raw:
     """A deterministic automaton with m sets → one set, by a level counter (standard)."""
     if a.m <= 1:
         return a
@@ -355,7 +456,8 @@ def degeneralize(a: Raw, budget: int) -> Raw:
         return (int(a.next[q, s]), 0 if lvl == m else lvl), int(lvl == m)
 
     return explore((a.initial, 0), letter_fn, a.next.shape[1], 1, budget,
-                   name_fn=lambda k: f"{a.names[k[0]]} [{k[1]}]", what="degeneralized automaton")
+                   name_fn=lambda k: f"{a.names[k[0]]} [{k[1]}]", what="degeneralized automaton",
+                   work=work)
 
 
 def to_ldba(raw: Raw, aps: Sequence[str]) -> LDBA:

@@ -43,8 +43,11 @@ from itertools import product as cartesian
 
 import numpy as np
 
+from ltlcert.automata.budget import Work
 from ltlcert.automata.derivative import formula_name, implies, skey, term_implies
-from ltlcert.automata.explicit import Raw, accepting_sccs, explore, single_sink
+from ltlcert.automata.explicit import (
+    Raw, accepting_sccs_edges, explore, reachable, single_sink,
+)
 from ltlcert.automata.ldba import check_acc_sets
 from ltlcert.errors import TranslationLimitError
 from ltlcert.ltl.syntax import (
@@ -74,31 +77,37 @@ _PRODUCT_MAX = 200_000
 """Expanding a state into more alternatives than this raises TranslationLimitError."""
 
 
-def _minimal(alts) -> list[Alt]:
+def _minimal(alts, work: Work) -> list[Alt]:
     """Drop duplicates and dominated alternatives (⟨N, P⟩ with some ⟨N', P'⟩ ⊆ it)."""
     kept: list[Alt] = []
-    for n, p in sorted(set(alts), key=lambda a: (len(a[0]) + len(a[1]))):
+    alts = set(alts)
+    for n, p in sorted(alts, key=lambda a: (len(a[0]) + len(a[1]))):
         if not any(kn <= n and kp <= p for kn, kp in kept):
             kept.append((n, p))
+    work.charge(len(alts) * (len(kept) + 1), "the tableau automaton")   # the comparisons
     return kept
 
 
-def _times(xs: list[Alt], ys: list[Alt]) -> list[Alt]:
+def _times(xs: list[Alt], ys: list[Alt], work: Work) -> list[Alt]:
     if len(xs) * len(ys) > _PRODUCT_MAX:
         raise TranslationLimitError(
             f"a tableau state expands into more than {_PRODUCT_MAX} alternatives; the formula "
             f"is too large for this translator")
-    return _minimal((a | c, b | d) for (a, b), (c, d) in cartesian(xs, ys))
+    work.charge(len(xs) * len(ys), "the tableau automaton")
+    return _minimal(((a | c, b | d) for (a, b), (c, d) in cartesian(xs, ys)), work)
 
 
 class TGBA:
     """The tableau TGBA of an NNF formula, built on the fly per letter.
 
     ``trans[q][σ]`` is a list of ``(q', marks)``; state 0 is the initial one; ``m`` is the
-    number of F/U/M subformulas (at least 1: with none, every edge carries mark 0).
+    number of F/U/M subformulas (at least 1: with none, every edge carries mark 0). Every
+    alternative and edge built, and every edge the constructions below follow, is paid
+    into ``work`` (:mod:`ltlcert.automata.budget`).
     """
 
-    def __init__(self, formula: Formula, aps: tuple[str, ...], budget: int):
+    def __init__(self, formula: Formula, aps: tuple[str, ...], budget: int, work: Work):
+        self.work = work
         self.index = {p: i for i, p in enumerate(aps)}
         self.n_letters = 1 << len(aps)
         mu = sorted({g for g in postorder(formula)
@@ -127,21 +136,24 @@ class TGBA:
         elif t is Not:
             r = [] if s >> self.index[f.arg.name] & 1 else one
         elif t is And:
-            r = _times(self._expand(f.left, s), self._expand(f.right, s))
+            r = _times(self._expand(f.left, s), self._expand(f.right, s), self.work)
         elif t is Or:
-            r = _minimal(self._expand(f.left, s) + self._expand(f.right, s))
+            r = _minimal(self._expand(f.left, s) + self._expand(f.right, s), self.work)
         elif t is Next:
             r = [(frozenset([f.arg]), _EMPTY)]
         elif t is Finally:
-            r = _minimal(self._expand(f.arg, s) + self_next)
+            r = _minimal(self._expand(f.arg, s) + self_next, self.work)
         elif t is Globally:
-            r = _times(self._expand(f.arg, s), self_next)
+            r = _times(self._expand(f.arg, s), self_next, self.work)
         elif t in (Until, WeakUntil):
-            r = _minimal(self._expand(f.right, s) + _times(self._expand(f.left, s), self_next))
+            r = _minimal(self._expand(f.right, s) +
+                         _times(self._expand(f.left, s), self_next, self.work), self.work)
         elif t in (Release, StrongRelease):
-            r = _times(self._expand(f.right, s), _minimal(self._expand(f.left, s) + self_next))
+            r = _times(self._expand(f.right, s),
+                       _minimal(self._expand(f.left, s) + self_next, self.work), self.work)
         else:
             raise TypeError(f"the tableau needs NNF, got {t.__name__}")
+        self.work.charge(len(r) + 1, "the tableau automaton")
         self._exp[key] = r
         return r
 
@@ -173,9 +185,11 @@ class TGBA:
             for s in range(self.n_letters):
                 alts = [(_EMPTY, _EMPTY)]
                 for f in sorted(self.states[i], key=skey):
-                    alts = _times(alts, self._expand(f, s))
+                    alts = _times(alts, self._expand(f, s), self.work)
                     if not alts:
                         break
+                # Interning a successor costs its size (flattening, hashing).
+                self.work.charge(1 + sum(len(n) for n, _ in alts), "the tableau automaton")
                 row.append([(intern(n), self._marks(p)) for n, p in
                             sorted(alts, key=lambda a: sorted(map(skey, a[0])))])
             self.trans.append(row)
@@ -193,30 +207,22 @@ class TGBA:
 
     def analysis(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(SCC labels, state-in-accepting-SCC, productive) over the whole alphabet."""
-        n, L = len(self.states), self.n_letters
-        # Enumerate edges as a multigraph: one column per (letter, alternative).
-        width = max((len(a) for row in self.trans for a in row), default=0) or 1
-        nxt = np.tile(np.arange(n)[:, None], (1, L * width))
-        bits = np.zeros((n, L * width), dtype=np.int64)
-        ok = np.zeros((n, L * width), dtype=bool)
-        for q, row in enumerate(self.trans):
-            for s, alts in enumerate(row):
-                for j, (t, b) in enumerate(alts):
-                    nxt[q, s * width + j], bits[q, s * width + j] = t, b
-                    ok[q, s * width + j] = True
-        comp, acc = accepting_sccs(nxt, bits, self.m, ok)
-        productive = acc.copy()
-        changed = True
-        while changed:  # backward closure; TGBAs here are small
-            new = productive | (ok & productive[nxt]).any(axis=1)
-            changed = bool((new != productive).any())
-            productive = new
+        n = len(self.states)
+        # The edge list (one entry per letter and alternative), never a padded table.
+        src = np.array([q for q, row in enumerate(self.trans) for alts in row
+                        for _ in alts], dtype=np.int64)
+        dst, bits = (np.array([e[k] for row in self.trans for alts in row for e in alts],
+                              dtype=np.int64) for k in (0, 1))
+        comp, acc = accepting_sccs_edges(n, src, dst, bits, self.m)
+        productive = reachable(n, dst, src, np.flatnonzero(acc))
         return comp, acc, productive
 
 
 def _succ(tg: TGBA, states, s: int, keep, mark: int | None = None) -> frozenset:
     """δ(states, σ) ∩ keep, or only over edges carrying ``mark`` (None: all edges)."""
-    return frozenset(t for q in states for t, b in tg.trans[q][s]
+    rows = [tg.trans[q][s] for q in states]
+    tg.work.charge(len(rows) + sum(map(len, rows)), "a subset construction")
+    return frozenset(t for row in rows for t, b in row
                      if keep[t] and (mark is None or b >> mark & 1))
 
 
@@ -277,6 +283,7 @@ def semi_deterministic(tg: TGBA, budget: int) -> Raw:
     levels = {c: _levels(tg, members) for c, members in in_comp.items()}
     # implied_by[p]: states whose formula implies p's (computed once, pairwise).
     live = np.flatnonzero(productive).tolist()
+    tg.work.charge(len(live) ** 2, "the semi-deterministic automaton")
     implied_by = {p: frozenset(q for q in live if q != p and
                                term_implies(tg.states[q], tg.states[p])) for p in live}
 
@@ -306,7 +313,7 @@ def semi_deterministic(tg: TGBA, budget: int) -> Raw:
 
     return explore(("N", saturate(frozenset([0]))), letter_fn, tg.n_letters, 1, budget,
                    name_fn=name_fn, det_fn=lambda k: k[0] != "N", eps_fn=eps_fn,
-                   what="semi-deterministic automaton")
+                   what="semi-deterministic automaton", work=tg.work)
 
 
 def _deterministic_breakpoint(tg: TGBA, productive: np.ndarray, budget: int) -> Raw:
@@ -322,7 +329,7 @@ def _deterministic_breakpoint(tg: TGBA, productive: np.ndarray, budget: int) -> 
         return "false" if key is None else _bp_name(tg, *key, tg.m)
 
     return explore((frozenset([0]), _EMPTY, 0), letter_fn, tg.n_letters, 1, budget,
-                   name_fn=name_fn, what="deterministic breakpoint automaton")
+                   name_fn=name_fn, what="deterministic breakpoint automaton", work=tg.work)
 
 
 def accepting_product_cycle(tg: TGBA, d_next: np.ndarray, d_initial: int,
@@ -343,7 +350,9 @@ def accepting_product_cycle(tg: TGBA, d_next: np.ndarray, d_initial: int,
             p2, ok = int(d_next[p, s]), bool(allowed[p, s])
             if not (ok or prefix_any):
                 continue
-            for t, b in tg.trans[q][s]:
+            row = tg.trans[q][s]
+            tg.work.charge(len(row) + 1, "a product check")
+            for t, b in row:
                 j = index.get((t, p2))
                 if j is None:
                     if len(keys) >= budget:
@@ -353,22 +362,11 @@ def accepting_product_cycle(tg: TGBA, d_next: np.ndarray, d_initial: int,
                     keys.append((t, p2))
                 src.append(i), dst.append(j), tmarks.append(b), ok_edge.append(ok)
         i += 1
-    n = len(keys)
     keep = np.array(ok_edge, dtype=bool)
     src, dst, tmarks = (np.array(x, dtype=np.int64)[keep] for x in (src, dst, tmarks))
     if src.size == 0:
         return False
-    # One column per edge: a multigraph row layout for accepting_sccs.
-    order = np.argsort(src, kind="stable")
-    src, dst, tmarks = src[order], dst[order], tmarks[order]
-    counts = np.bincount(src, minlength=n)
-    col = np.arange(src.size) - np.repeat(np.cumsum(counts) - counts, counts)
-    width = int(counts.max())
-    nxt = np.tile(np.arange(n)[:, None], (1, width))
-    bits = np.zeros((n, width), dtype=np.int64)
-    ok = np.zeros((n, width), dtype=bool)
-    nxt[src, col], bits[src, col], ok[src, col] = dst, tmarks, True
-    _, acc = accepting_sccs(nxt, bits, tg.m, ok)
+    _, acc = accepting_sccs_edges(len(keys), src, dst, tmarks, tg.m)
     return bool(acc.any())
 
 

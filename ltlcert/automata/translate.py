@@ -30,12 +30,15 @@ formula they stand for where there is one.
 
 from __future__ import annotations
 
+import numpy as np
+
+from ltlcert.automata.budget import MAX_WORK, Work
 from ltlcert.automata.derivative import (
     P_FALSE, P_TRUE, AfContext, canonical, formula_name, is_cosafety, is_safety,
     prop_to_formula, to_prop,
 )
 from ltlcert.automata.explicit import (
-    Raw, degeneralize, explore, postprocess, product, to_ldba,
+    Raw, conjunction, degeneralize, explore, postprocess, product, to_ldba,
 )
 from ltlcert.automata.ldba import LDBA
 from ltlcert.automata.tgba import (
@@ -44,33 +47,71 @@ from ltlcert.automata.tgba import (
 from ltlcert.errors import TranslationLimitError
 from ltlcert.ltl.syntax import And, Finally, Formula, Globally, Or
 
-__all__ = ["translate", "MAX_APS", "MAX_DEPTH"]
+__all__ = ["translate", "MAX_APS", "MAX_DEPTH", "MAX_WORK"]
 
 MAX_APS = 12
 """More atomic propositions would make the dense letter tables (2**k columns) too large."""
 DET_ATTEMPT_STATES = 200
 """State bound for the deterministic-breakpoint attempt (TGBA and result each)."""
+DET_ATTEMPT_WORK = 300_000
+"""Step bound (:mod:`ltlcert.automata.budget`) for each such attempt: a failed one must stay
+cheap next to the construction that follows it."""
 MAX_DEPTH = 250
 """Deeper formulas (after simplification) are refused rather than risking a RecursionError."""
 
 
 class _Ctx:
-    def __init__(self, aps: tuple[str, ...], budget: int, af: AfContext | None = None):
+    def __init__(self, aps: tuple[str, ...], budget: int, work: Work,
+                 af: AfContext | None = None):
         self.aps = aps
+        self.work = work
         self.n_letters = 1 << len(aps)
         self.budget = budget
         self.af = af or AfContext(aps)
         self.tgbas: dict[Formula, TGBA] = {}
+        self.dets: dict[Formula, Raw | None] = {}
+        self.ldbas: dict[Formula, Raw] = {}
+        self.subs: dict[tuple[str, ...], _Ctx] = {}
+
+    def sub(self, aps: tuple[str, ...]) -> "_Ctx":
+        """The context of a subformula over its own propositions (same budgets)."""
+        if aps not in self.subs:
+            self.subs[aps] = _Ctx(aps, self.budget, self.work)
+        return self.subs[aps]
+
+    def own(self, f: Formula, build, cache: dict):
+        """``build(f, ctx')`` in the context of f's own propositions, lifted to ours and
+        memoised: a conjunct over 2 of 10 propositions is built on 4 letters, not 1,024."""
+        if f not in cache:
+            aps = tuple(sorted(f.aps))
+            if aps == self.aps:
+                cache[f] = build(f, self)
+            else:
+                raw = build(f, self.sub(aps))
+                cache[f] = None if raw is None else _lift(raw, aps, self.aps, self.work)
+        return cache[f]
 
     def tgba(self, f: Formula) -> TGBA:
         """The tableau of ``f`` (built once per translation; a complete one fits any budget)."""
         hit = self.tgbas.get(f)
         if hit is None:
-            hit = self.tgbas[f] = TGBA(f, self.aps, self.budget)
+            hit = self.tgbas[f] = TGBA(f, self.aps, self.budget, self.work)
         elif len(hit.states) > self.budget:
             raise TranslationLimitError(
                 f"the tableau automaton needs more than max_states={self.budget} states")
+        hit.work = self.work      # what follows is paid by this context, not by an attempt's
         return hit
+
+
+def _lift(raw: Raw, sub_aps: tuple[str, ...], aps: tuple[str, ...], work: Work) -> Raw:
+    """``raw`` over ``sub_aps`` read over the letters of ``aps`` ⊇ ``sub_aps``."""
+    letters = np.arange(1 << len(aps))
+    proj = np.zeros_like(letters)
+    for j, p in enumerate(sub_aps):
+        proj |= ((letters >> aps.index(p)) & 1) << j
+    work.charge(raw.n * letters.size, "lifting a part to all propositions")
+    return Raw(raw.next[:, proj], raw.bits[:, proj], raw.eps, raw.det, raw.names, raw.m,
+               raw.initial)
 
 
 def _name(p) -> str:
@@ -86,7 +127,7 @@ def _derivative(f: Formula, ctx: _Ctx, kind: str) -> Raw:
         return p2, int(p != P_FALSE and p2 != P_FALSE)
 
     return explore(to_prop(f), letter_fn, ctx.n_letters, 1, ctx.budget, name_fn=_name,
-                   what="derivative automaton")
+                   what="derivative automaton", work=ctx.work)
 
 
 def _recurrence(psi: Formula, ctx: _Ctx) -> Raw:
@@ -100,7 +141,7 @@ def _recurrence(psi: Formula, ctx: _Ctx) -> Raw:
     gf = formula_name(Globally(Finally(psi)) if not isinstance(psi, Finally) else Globally(psi))
     return explore(start, letter_fn, ctx.n_letters, 1, ctx.budget,
                    name_fn=lambda p: gf if p == start else f"{gf} & ({_name(p)})",
-                   what="recurrence automaton")
+                   what="recurrence automaton", work=ctx.work)
 
 
 def _invariance(psi: Formula, ctx: _Ctx) -> Raw:
@@ -131,11 +172,15 @@ def _invariance(psi: Formula, ctx: _Ctx) -> Raw:
         return " & ".join(parts)
 
     return explore((P_TRUE, P_TRUE), letter_fn, ctx.n_letters, 1, ctx.budget,
-                   name_fn=name_fn, what="invariance automaton")
+                   name_fn=name_fn, what="invariance automaton", work=ctx.work)
 
 
 def _deterministic(f: Formula, ctx: _Ctx) -> Raw | None:
     """A deterministic automaton for ``f`` when one of the cheap rules applies, else None."""
+    return ctx.own(f, _deterministic_rules, ctx.dets)
+
+
+def _deterministic_rules(f: Formula, ctx: _Ctx) -> Raw | None:
     if is_cosafety(f):
         return postprocess(_derivative(f, ctx, "cosafety"))
     if is_safety(f):
@@ -149,19 +194,51 @@ def _deterministic(f: Formula, ctx: _Ctx) -> Raw | None:
         right = _deterministic(f.right, ctx) if left is not None else None
         if right is not None:
             if isinstance(f, And):
-                return postprocess(product(left, right, "and", ctx.budget))
-            left, right = (postprocess(degeneralize(x, ctx.budget)) for x in (left, right))
-            return postprocess(product(left, right, "or", ctx.budget))
+                return postprocess(product(left, right, "and", ctx.budget, ctx.work))
+            left, right = (postprocess(degeneralize(x, ctx.budget, ctx.work))
+                           for x in (left, right))
+            return postprocess(product(left, right, "or", ctx.budget, ctx.work))
+        if f.left.aps.isdisjoint(f.right.aps):
+            # A deterministic automaton of the whole would give one of each part (fix a
+            # lasso word for the other part's propositions); the parts' attempts failed.
+            return None
     try:  # cheap attempts only: a failed one costs time the fallback needs
         budget = min(ctx.budget, DET_ATTEMPT_STATES)
-        small = _Ctx(ctx.aps, budget, ctx.af)
-        small.tgbas = ctx.tgbas
+        small = _Ctx(ctx.aps, budget, Work(DET_ATTEMPT_WORK, ctx.work), ctx.af)
+        small.tgbas, small.dets = ctx.tgbas, ctx.dets
         d = _semantic_fragment(f, small)
         if d is None:
             d = deterministic_if_exact(small.tgba(f), budget)
     except TranslationLimitError:
         return None
     return postprocess(d) if d is not None else None
+
+
+def _ldba(f: Formula, ctx: _Ctx) -> Raw:
+    """Step 3 of the module docstring, compositional over conjunctions.
+
+    A conjunction with a conjunct that has no deterministic automaton is the
+    :func:`~ltlcert.automata.explicit.conjunction` of its conjuncts' LDBAs: the tableau of
+    the whole conjunction expands a product of the conjuncts' alternatives on every letter
+    (243 per letter for five strong-fairness pairs), the composition only their automata.
+    """
+    return ctx.own(f, _ldba_rules, ctx.ldbas)
+
+
+def _ldba_rules(f: Formula, ctx: _Ctx) -> Raw:
+    d = _deterministic(f, ctx)
+    if d is not None:
+        return d
+    if isinstance(f, And):
+        conj, stack = [], [f]
+        while stack:
+            g = stack.pop()
+            if isinstance(g, And):
+                stack += [g.right, g.left]
+            else:
+                conj.append(g)
+        return postprocess(conjunction([_ldba(g, ctx) for g in conj], ctx.budget, ctx.work))
+    return postprocess(semi_deterministic(ctx.tgba(f), ctx.budget))
 
 
 def _semantic_fragment(f: Formula, ctx: _Ctx) -> Raw | None:
@@ -192,7 +269,8 @@ def _semantic_fragment(f: Formula, ctx: _Ctx) -> Raw | None:
     return None
 
 
-def translate(formula: Formula | str, *, max_states: int = 10_000) -> LDBA:
+def translate(formula: Formula | str, *, max_states: int = 10_000,
+              max_work: int = MAX_WORK) -> LDBA:
     """Translate an LTL formula into an equivalent LDBA (see the module docstring).
 
     Parameters
@@ -201,6 +279,10 @@ def translate(formula: Formula | str, *, max_states: int = 10_000) -> LDBA:
         The formula (Spot syntax when a string).
     max_states : int
         Bound on the states of every intermediate automaton.
+    max_work : int
+        Bound on the steps of the whole translation (edges built or visited, see
+        :mod:`ltlcert.automata.budget`): what keeps its time and memory bounded when states
+        are few but have many letters or alternatives.
 
     Returns
     -------
@@ -214,7 +296,8 @@ def translate(formula: Formula | str, *, max_states: int = 10_000) -> LDBA:
     LTLSyntaxError
         If ``formula`` is a string that does not parse.
     TranslationLimitError
-        If an intermediate automaton would exceed ``max_states``, the formula has more than
+        If an intermediate automaton would exceed ``max_states``, the translation would take
+        more than ``max_work`` steps, the formula has more than
         :data:`MAX_APS` propositions, or it is nested deeper than :data:`MAX_DEPTH`.
 
     Example
@@ -238,8 +321,5 @@ def translate(formula: Formula | str, *, max_states: int = 10_000) -> LDBA:
         raise TranslationLimitError(
             f"the formula is nested {g.depth} deep after simplification; at most {MAX_DEPTH} "
             f"levels are supported")
-    ctx = _Ctx(aps, max_states)
-    raw = _deterministic(g, ctx)
-    if raw is None:
-        raw = postprocess(semi_deterministic(ctx.tgba(g), max_states))
-    return to_ldba(raw, aps)
+    ctx = _Ctx(aps, max_states, Work(max_work))
+    return to_ldba(_ldba(g, ctx), aps)

@@ -1,0 +1,52 @@
+"""The work budget of one translation: what bounds its time and memory.
+
+``max_states`` bounds the states of every intermediate automaton, but a state can cost a
+lot: with k propositions each state has 2**k letters, and a tableau state expands per
+letter into alternatives whose number is a product over its conjuncts (the five-pair
+strong-fairness formula has 243 alternatives per letter on 1,024 letters). So every
+construction also pays into one :class:`Work` counter per translation, in *steps*: one step
+per edge created, visited or stored (a tableau alternative, a subset member's edge followed,
+a row entry of an explicit automaton, a product edge). Time is about linear in the steps and
+memory at most linear (every stored edge was paid for when it was created), so a
+translation that stays within ``max_work`` steps stays within a few seconds and a few hundred
+MB; one that would not raises :class:`~ltlcert.errors.TranslationLimitError` at the point it
+runs out. The count is deterministic: the same formula and limits give the same outcome on
+every machine.
+"""
+
+from __future__ import annotations
+
+from ltlcert.errors import TranslationLimitError
+
+__all__ = ["Work", "MAX_WORK"]
+
+MAX_WORK = 30_000_000
+"""Default step budget; the translations of every formula in the test suite and the
+benchmark need far less (the largest, four strong-fairness pairs, about 1.5 million)."""
+
+
+class Work:
+    """A step counter that raises :class:`TranslationLimitError` past ``limit``.
+
+    A child (``Work(limit, parent)``) has its own, smaller limit for a cheap attempt whose
+    failure is not an error, and pays every step into its parent as well.
+    """
+
+    __slots__ = ("limit", "used", "parent")
+
+    def __init__(self, limit: int = MAX_WORK, parent: "Work | None" = None):
+        if limit < 1:
+            raise TranslationLimitError(f"max_work must be positive, got {limit}")
+        self.limit = limit
+        self.used = 0
+        self.parent = parent
+
+    def charge(self, steps: int, what: str = "the translation") -> None:
+        """Pay ``steps``; raise once the total (or the parent's) exceeds its limit."""
+        self.used += steps
+        if self.parent is not None:
+            self.parent.charge(steps, what)
+        if self.used > self.limit:
+            raise TranslationLimitError(
+                f"{what} needs more than max_work={self.limit} steps (edges built or "
+                f"visited); raise --max-work or simplify the formula")
