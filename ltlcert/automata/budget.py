@@ -16,11 +16,14 @@ every machine.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from contextvars import ContextVar
+
 from ltlcert.errors import TranslationLimitError
 
-__all__ = ["Work", "MAX_WORK"]
+__all__ = ["Work", "MAX_WORK", "charge", "current"]
 
-MAX_WORK = 30_000_000
+MAX_WORK = 8_000_000
 """Default step budget; the translations of every formula in the test suite and the
 benchmark need far less (the largest, four strong-fairness pairs, about 1.5 million)."""
 
@@ -50,3 +53,25 @@ class Work:
             raise TranslationLimitError(
                 f"{what} needs more than max_work={self.limit} steps (edges built or "
                 f"visited); raise --max-work or simplify the formula")
+
+
+_CURRENT: ContextVar[Work | None] = ContextVar("ltlcert_translation_work", default=None)
+
+
+@contextmanager
+def current(work: Work):
+    """Make ``work`` the budget that :func:`charge` pays into (for code, such as the
+    state-formula algebra of :mod:`~ltlcert.automata.derivative`, that is shared by every
+    construction and has no context argument)."""
+    token = _CURRENT.set(work)
+    try:
+        yield work
+    finally:
+        _CURRENT.reset(token)
+
+
+def charge(steps: int, what: str = "the translation") -> None:
+    """Pay into the current translation's budget, if there is one."""
+    work = _CURRENT.get()
+    if work is not None:
+        work.charge(steps, what)

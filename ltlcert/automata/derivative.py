@@ -26,6 +26,7 @@ import hashlib
 import weakref
 from typing import FrozenSet
 
+from ltlcert.automata import budget
 from ltlcert.errors import TranslationLimitError
 from ltlcert.ltl.syntax import (
     AP, FALSE, TRUE, And, Const, Finally, Formula, Globally, Next, Not, Or, Release,
@@ -181,6 +182,8 @@ def _absorb(terms) -> Prop:
     deep = len(terms) <= 4 * _REDUCE_MAX
     kept: list[frozenset] = []
     for t in sorted(terms, key=lambda t: (len(t), sorted(map(skey, t)))):
+        # The comparisons below (each a subset or implication check over the atoms).
+        budget.charge(1 + len(kept) * (1 + (len(t) if deep else 0)), "a state formula")
         if not any(k <= t or (deep and term_implies(t, k)) for k in kept):
             if deep:
                 kept = [k for k in kept if not term_implies(k, t)]
@@ -209,6 +212,7 @@ def p_and(a: Prop, b: Prop) -> Prop:
         raise TranslationLimitError(
             f"a state formula's DNF would exceed {_PRODUCT_MAX} terms; the formula is too "
             f"large for this translator")
+    budget.charge(len(a) * len(b), "a state formula")
     return _absorb(t for x in a for y in b if _consistent(t := x | y))
 
 

@@ -32,7 +32,7 @@ from ltlcert.automata.budget import Work
 from ltlcert.automata.ldba import LDBA, check_acc_sets
 from ltlcert.errors import TranslationLimitError
 
-__all__ = ["LazyName", "Raw", "explore", "postprocess", "product", "conjunction",
+__all__ = ["LazyName", "Raw", "explore", "postprocess", "product", "compose",
            "degeneralize", "to_ldba",
            "accepting_sccs", "accepting_sccs_edges", "single_sink", "strong_components",
            "reachable"]
@@ -108,7 +108,7 @@ def explore(init: Hashable, letter_fn: Callable, n_letters: int, m: int, budget:
     i = 0
     while i < len(keys):
         key = keys[i]
-        work.charge(n_letters, f"the {what}")
+        work.charge(4 * n_letters, f"the {what}")   # a letter_fn call and a table entry
         row_n, row_b = [], []
         for s in range(n_letters):
             k2, b = letter_fn(key, s)
@@ -361,24 +361,31 @@ def _productive(raw: Raw) -> np.ndarray:
     return reachable(raw.n, dst, src, np.flatnonzero(acc_state))
 
 
-def conjunction(parts: Sequence[Raw], budget: int, work: Work | None = None) -> Raw:
-    """An LDBA of the intersection of LDBAs (compositional: no tableau of the whole formula).
+def compose(parts: Sequence[Raw], mode: str, budget: int, work: Work | None = None) -> Raw:
+    """An LDBA of the intersection (``mode="and"``) or union (``"or"``) of LDBAs, built from
+    the parts' automata (no tableau of the whole formula).
 
-    Q_D is the synchronous product of the parts' Q_D, with their acceptance sets side by side
-    (m = Σ m_i). A Q_N state is a tuple (T_1, …, T_k) of ε-closed sets of live states of
-    the parts: T_i is every state part i can be in after the prefix read so far, each part
-    jumping whenever it likes. The tuples of states reachable after a prefix are exactly
-    the product T_1 × … × T_k (the parts read the word independently), so this is the
-    subset construction of the product restricted to the runs that have not yet put every
-    part in its Q_D, and its ε-edges go to every tuple of T_1 ∩ Q_D × … × T_k ∩ Q_D. Sound:
-    each such tuple is reached by some run of every part on the prefix. Complete: an
-    accepting run of the product has all parts in Q_D from some time on, and at that time
-    its tuple is one of those ε-targets. A Q_N state in which no part still has a Q_N state
-    is dead (its all-Q_D tuples were ε-targets one step earlier). Strong-fairness
-    conjunctions stay small this way: ``(GF a1 -> GF b1) & … & (GF a5 -> GF b5)`` has one
-    Q_N state and 32 Q_D states, where the tableau route expands 243 alternatives per
-    letter.
+    A Q_N state is a tuple (T_1, …, T_k) of ε-closed sets of live states of the parts: for
+    ``"and"``, T_i is every state part i can be in after the prefix read so far, each part
+    jumping when it likes (the subset construction of each part, run side by side); for
+    ``"or"``, only part i's Q_N state and the Q_D states it can jump to now (or the state
+    of a deterministic part). Its ε-edges go, for
+    ``"and"``, to every tuple of T_1 ∩ Q_D × … × T_k ∩ Q_D, whose Q_D is the synchronous
+    product of the parts' Q_D with their acceptance sets side by side (m = Σ m_i); for
+    ``"or"``, to every Q_D state of every T_i, Q_D being the disjoint union of the parts'
+    Q_D (m = max m_i, a part with fewer sets has the others on every edge).
+
+    Sound: every ε-target is reached by runs of the parts on the prefix read (for "and",
+    the tuples reachable after a prefix are exactly T_1 × … × T_k: the parts read the word
+    independently). Complete: an accepting run has all its parts in Q_D from some time on,
+    and at that time its tuple (its state) is an ε-target. A Q_N state where no part still
+    has a Q_N state is dead: its ε-targets were ε-targets one step earlier, moved on.
+    Strong-fairness conjunctions stay small this way: ``(GF a1 -> GF b1) & … &
+    (GF a5 -> GF b5)`` has one Q_N state and 32 Q_D states, where the tableau of the whole
+    formula expands 243 alternatives per letter.
     """
+    if mode not in ("and", "or"):
+        raise ValueError(f"mode must be 'and' or 'or', got {mode!r}")
     work = work or Work(1 << 62)
     k, L = len(parts), parts[0].next.shape[1]
     live = [_productive(p).tolist() for p in parts]
@@ -386,55 +393,80 @@ def conjunction(parts: Sequence[Raw], budget: int, work: Work | None = None) -> 
     bits = [p.bits.tolist() for p in parts]
     det = [p.det.tolist() for p in parts]
     eps = [p.eps for p in parts]
-    shift = np.cumsum([0] + [p.m for p in parts]).tolist()
+    if mode == "and":
+        shift = np.cumsum([0] + [p.m for p in parts]).tolist()
+        m = shift[-1]
+    else:
+        m = max(p.m for p in parts)
+        pad = [((1 << m) - 1) ^ ((1 << p.m) - 1) for p in parts]
     dead_d, dead_n = ("sink",), ("N-sink",)
+    # A deterministic part is a single run: following it keeps the Q_N state unchanged.
+    follow = [mode == "and" or all(d) for d in det]
 
     def close(i: int, states) -> frozenset:
         out = {q for q in states if live[i][q]}
         out.update(t for q in list(out) if not det[i][q] for t in eps[i][q] if live[i][t])
         return frozenset(out)
 
+    def n_key(sets, initial=False):
+        if not initial and not any(not det[i][q] for i, T in enumerate(sets) for q in T):
+            return dead_n
+        if mode == "and" and not all(sets):
+            return dead_n
+        return ("N", sets)
+
     def letter_fn(key, s):
-        if key[0] == "D":
+        if key[0] == "N":
+            work.charge(sum(map(len, key[1])), f"the {mode}-composition")
+            # "or" follows only the Q_N states of nondeterministic parts: a Q_D state of T_i
+            # was an ε-target when it entered T_i and is followed from there.
+            return n_key(tuple(close(i, {nxt[i][q][s] for q in T
+                                         if follow[i] or not det[i][q]})
+                               for i, T in enumerate(key[1]))), 0
+        if key[0] == "D" and mode == "and":
             t = tuple(nxt[i][q][s] for i, q in enumerate(key[1]))
             if not all(live[i][q] for i, q in enumerate(t)):
                 return dead_d, 0
             return ("D", t), sum(bits[i][q][s] << shift[i] for i, q in enumerate(key[1]))
-        if key[0] == "N":
-            work.charge(sum(map(len, key[1])), "the conjunction automaton")
-            sets = tuple(close(i, {nxt[i][q][s] for q in T}) for i, T in enumerate(key[1]))
-            return _n_key(sets), 0
+        if key[0] == "D":
+            i, q = key[1]
+            t = nxt[i][q][s]
+            return (("D", (i, t)), bits[i][q][s] | pad[i]) if live[i][t] else (dead_d, 0)
         return key, 0
-
-    def _n_key(sets):
-        if not all(sets) or all(det[i][q] for i, T in enumerate(sets) for q in T):
-            return dead_n
-        return ("N", sets)
 
     def eps_fn(key):
         if key[0] != "N":
             return ()
         d_sets = [sorted(q for q in T if det[i][q]) for i, T in enumerate(key[1])]
+        if mode == "or":
+            return [("D", (i, q)) for i, d in enumerate(d_sets) for q in d]
         work.charge(int(np.prod([len(d) for d in d_sets], dtype=np.float64)) + 1,
-                    "the conjunction automaton")
+                    f"the {mode}-composition")
         return [("D", t) for t in cartesian(*d_sets)]
+
+    op = " & " if mode == "and" else " | "
 
     def name_fn(key):
         if key[0] in ("sink", "N-sink"):
             return "false"
+        if key[0] == "D" and mode == "or":
+            return str(parts[key[1][0]].names[key[1][1]])
         if key[0] == "D":
-            return " & ".join(_wrap(parts[i].names[q]) for i, q in enumerate(key[1]))
-        return " & ".join(_wrap(" | ".join(_wrap(parts[i].names[q]) for q in sorted(T)))
-                          for i, T in enumerate(key[1]))
+            return op.join(_wrap(parts[i].names[q]) for i, q in enumerate(key[1]))
+        return op.join(_wrap(" | ".join(_wrap(parts[i].names[q]) for q in sorted(T)))
+                       for i, T in enumerate(key[1]) if T)
 
-    initial = tuple(p.initial for p in parts)
-    if not all(live[i][q] for i, q in enumerate(initial)):
-        return single_sink(shift[-1], L)
-    init = (("D", initial) if all(det[i][q] for i, q in enumerate(initial))
-            else _n_key(tuple(close(i, [q]) for i, q in enumerate(initial))))
-    return explore(init, letter_fn, L, shift[-1], budget, name_fn=name_fn,
+    initial = [p.initial for p in parts]
+    alive = [live[i][q] for i, q in enumerate(initial)]
+    if not (all(alive) if mode == "and" else any(alive)):
+        return single_sink(m, L)
+    if mode == "and" and all(det[i][q] for i, q in enumerate(initial)):
+        init = ("D", tuple(initial))
+    else:
+        init = n_key(tuple(close(i, [q]) for i, q in enumerate(initial)), initial=True)
+    return explore(init, letter_fn, L, m, budget, name_fn=name_fn,
                    det_fn=lambda key: key[0] in ("D", "sink"), eps_fn=eps_fn,
-                   what="conjunction automaton", work=work)
+                   what=f"{mode}-composition automaton", work=work)
 
 
 def _wrap(name) -> str:

@@ -32,13 +32,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ltlcert.automata.budget import MAX_WORK, Work
+from ltlcert.automata.budget import MAX_WORK, Work, current
 from ltlcert.automata.derivative import (
     P_FALSE, P_TRUE, AfContext, canonical, formula_name, is_cosafety, is_safety,
     prop_to_formula, to_prop,
 )
 from ltlcert.automata.explicit import (
-    Raw, conjunction, degeneralize, explore, postprocess, product, to_ldba,
+    Raw, compose, degeneralize, explore, postprocess, product, to_ldba,
 )
 from ltlcert.automata.ldba import LDBA
 from ltlcert.automata.tgba import (
@@ -215,12 +215,13 @@ def _deterministic_rules(f: Formula, ctx: _Ctx) -> Raw | None:
 
 
 def _ldba(f: Formula, ctx: _Ctx) -> Raw:
-    """Step 3 of the module docstring, compositional over conjunctions.
+    """Step 3 of the module docstring, compositional over ``&`` and ``|``.
 
-    A conjunction with a conjunct that has no deterministic automaton is the
-    :func:`~ltlcert.automata.explicit.conjunction` of its conjuncts' LDBAs: the tableau of
-    the whole conjunction expands a product of the conjuncts' alternatives on every letter
-    (243 per letter for five strong-fairness pairs), the composition only their automata.
+    A conjunction (disjunction) with a part that has no deterministic automaton is the
+    :func:`~ltlcert.automata.explicit.compose` of its parts' LDBAs, each built over its own
+    propositions: the tableau of the whole formula expands a product of the parts'
+    alternatives on every letter of all propositions (243 per letter on 1,024 letters for
+    five strong-fairness pairs), the composition only reads the parts' automata.
     """
     return ctx.own(f, _ldba_rules, ctx.ldbas)
 
@@ -229,15 +230,17 @@ def _ldba_rules(f: Formula, ctx: _Ctx) -> Raw:
     d = _deterministic(f, ctx)
     if d is not None:
         return d
-    if isinstance(f, And):
-        conj, stack = [], [f]
+    if isinstance(f, (And, Or)):
+        kind, parts, stack = type(f), [], [f]
         while stack:
             g = stack.pop()
-            if isinstance(g, And):
+            if isinstance(g, kind):
                 stack += [g.right, g.left]
             else:
-                conj.append(g)
-        return postprocess(conjunction([_ldba(g, ctx) for g in conj], ctx.budget, ctx.work))
+                parts.append(g)
+        mode = "and" if kind is And else "or"
+        return postprocess(compose([_ldba(g, ctx) for g in parts], mode, ctx.budget,
+                                   ctx.work))
     return postprocess(semi_deterministic(ctx.tgba(f), ctx.budget))
 
 
@@ -322,4 +325,5 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
             f"the formula is nested {g.depth} deep after simplification; at most {MAX_DEPTH} "
             f"levels are supported")
     ctx = _Ctx(aps, max_states, Work(max_work))
-    return to_ldba(_ldba(g, ctx), aps)
+    with current(ctx.work):
+        return to_ldba(_ldba(g, ctx), aps)
