@@ -16,33 +16,52 @@ every machine.
 
 from __future__ import annotations
 
+import time
 from contextlib import contextmanager
 from contextvars import ContextVar
 
 from ltlcert.errors import TranslationLimitError
 
-__all__ = ["Work", "MAX_WORK", "charge", "current"]
+__all__ = ["Work", "MAX_WORK", "MAX_SECONDS", "charge", "current"]
 
 MAX_WORK = 8_000_000
-"""Default step budget; the translations of every formula in the test suite and the
-benchmark need far less (the largest, four strong-fairness pairs, about 1.5 million)."""
+"""Default step budget: a few seconds of Python (0.5–3 µs a step). The translations of every
+formula in the test suite and the benchmark need far less (the largest, the six-pair
+``GF a_i <-> GF b_i`` conjunction of the fuzz families, 1.3 million)."""
+
+MAX_SECONDS = 8.0
+"""Default wall-clock backstop: steps differ in cost (a tableau alternative over large
+obligation sets costs more than a table entry), so the clock is also read every
+:data:`CLOCK_EVERY` steps. Unlike the step count it depends on the machine, which is why it
+is the backstop and not the budget; 8 s leaves room for the post-processing that follows
+the last step within a 10 s bound."""
+
+CLOCK_EVERY = 20_000
+"""Steps between two reads of the clock (a few ms)."""
 
 
 class Work:
-    """A step counter that raises :class:`TranslationLimitError` past ``limit``.
+    """A step counter that raises :class:`TranslationLimitError` past ``limit`` steps or
+    ``seconds`` of wall-clock time (None: no clock).
 
     A child (``Work(limit, parent)``) has its own, smaller limit for a cheap attempt whose
     failure is not an error, and pays every step into its parent as well.
     """
 
-    __slots__ = ("limit", "used", "parent")
+    __slots__ = ("limit", "used", "parent", "seconds", "deadline", "check_at")
 
-    def __init__(self, limit: int = MAX_WORK, parent: "Work | None" = None):
+    def __init__(self, limit: int = MAX_WORK, parent: "Work | None" = None,
+                 seconds: float | None = None):
         if limit < 1:
             raise TranslationLimitError(f"max_work must be positive, got {limit}")
+        if seconds is not None and not seconds > 0:
+            raise TranslationLimitError(f"max_seconds must be positive, got {seconds}")
         self.limit = limit
         self.used = 0
         self.parent = parent
+        self.seconds = seconds
+        self.deadline = None if seconds is None else time.monotonic() + seconds
+        self.check_at = CLOCK_EVERY
 
     def charge(self, steps: int, what: str = "the translation") -> None:
         """Pay ``steps``; raise once the total (or the parent's) exceeds its limit."""
@@ -53,6 +72,12 @@ class Work:
             raise TranslationLimitError(
                 f"{what} needs more than max_work={self.limit} steps (edges built or "
                 f"visited); raise --max-work or simplify the formula")
+        if self.deadline is not None and self.used >= self.check_at:
+            self.check_at = self.used + CLOCK_EVERY
+            if time.monotonic() > self.deadline:
+                raise TranslationLimitError(
+                    f"{what} took more than max_seconds={self.seconds:g} (after "
+                    f"{self.used} steps); raise --max-seconds or simplify the formula")
 
 
 _CURRENT: ContextVar[Work | None] = ContextVar("ltlcert_translation_work", default=None)

@@ -93,7 +93,10 @@ def _times(xs: list[Alt], ys: list[Alt], work: Work) -> list[Alt]:
         raise TranslationLimitError(
             f"a tableau state expands into more than {_PRODUCT_MAX} alternatives; the formula "
             f"is too large for this translator")
-    work.charge(len(xs) * len(ys), "the tableau automaton")
+    # Each pair costs two set unions: weigh by the sets' sizes.
+    size = (max((len(n) + len(p) for n, p in xs), default=0)
+            + max((len(n) + len(p) for n, p in ys), default=0))
+    work.charge(len(xs) * len(ys) * (1 + size // 4), "the tableau automaton")
     return _minimal(((a | c, b | d) for (a, b), (c, d) in cartesian(xs, ys)), work)
 
 

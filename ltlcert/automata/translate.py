@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ltlcert.automata.budget import MAX_WORK, Work, current
+from ltlcert.automata.budget import MAX_SECONDS, MAX_WORK, Work, current
 from ltlcert.automata.derivative import (
     P_FALSE, P_TRUE, AfContext, canonical, formula_name, is_cosafety, is_safety,
     prop_to_formula, to_prop,
@@ -47,7 +47,7 @@ from ltlcert.automata.tgba import (
 from ltlcert.errors import TranslationLimitError
 from ltlcert.ltl.syntax import And, Finally, Formula, Globally, Or
 
-__all__ = ["translate", "MAX_APS", "MAX_DEPTH", "MAX_WORK"]
+__all__ = ["translate", "MAX_APS", "MAX_DEPTH", "MAX_WORK", "MAX_SECONDS"]
 
 MAX_APS = 12
 """More atomic propositions would make the dense letter tables (2**k columns) too large."""
@@ -273,7 +273,7 @@ def _semantic_fragment(f: Formula, ctx: _Ctx) -> Raw | None:
 
 
 def translate(formula: Formula | str, *, max_states: int = 10_000,
-              max_work: int = MAX_WORK) -> LDBA:
+              max_work: int = MAX_WORK, max_seconds: float | None = MAX_SECONDS) -> LDBA:
     """Translate an LTL formula into an equivalent LDBA (see the module docstring).
 
     Parameters
@@ -286,6 +286,8 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
         Bound on the steps of the whole translation (edges built or visited, see
         :mod:`ltlcert.automata.budget`): what keeps its time and memory bounded when states
         are few but have many letters or alternatives.
+    max_seconds : float or None
+        Wall-clock backstop (None: none), read every few thousand steps.
 
     Returns
     -------
@@ -300,7 +302,7 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
         If ``formula`` is a string that does not parse.
     TranslationLimitError
         If an intermediate automaton would exceed ``max_states``, the translation would take
-        more than ``max_work`` steps, the formula has more than
+        more than ``max_work`` steps or ``max_seconds``, the formula has more than
         :data:`MAX_APS` propositions, or it is nested deeper than :data:`MAX_DEPTH`.
 
     Example
@@ -324,6 +326,6 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
         raise TranslationLimitError(
             f"the formula is nested {g.depth} deep after simplification; at most {MAX_DEPTH} "
             f"levels are supported")
-    ctx = _Ctx(aps, max_states, Work(max_work))
+    ctx = _Ctx(aps, max_states, Work(max_work, seconds=max_seconds))
     with current(ctx.work):
         return to_ldba(_ldba(g, ctx), aps)

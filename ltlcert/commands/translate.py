@@ -13,6 +13,7 @@ import json
 
 import numpy as np
 
+from ltlcert.automata.budget import MAX_SECONDS, MAX_WORK
 from ltlcert.errors import LtlcertError
 
 __all__ = ["register", "run", "render"]
@@ -29,6 +30,11 @@ def register(subparsers) -> None:
     p.add_argument("--format", choices=FORMATS, default="hoa", help="output format (hoa)")
     p.add_argument("--max-states", type=int, default=10_000, metavar="N",
                    help="bound on the states of intermediate automata (10000)")
+    p.add_argument("--max-work", type=int, default=MAX_WORK, metavar="N",
+                   help=f"bound on the translation's steps, edges built or visited "
+                        f"({MAX_WORK})")
+    p.add_argument("--max-seconds", type=float, default=MAX_SECONDS, metavar="S",
+                   help=f"wall-clock bound on the translation ({MAX_SECONDS:g})")
     p.add_argument("--annotate", action="store_true",
                    help="add Algorithm 1's marks, traps and sweeps (text, json, dot)")
     p.add_argument("--exclusive-ap", action="append", default=[], metavar="a,b,...",
@@ -83,7 +89,8 @@ def run(args: argparse.Namespace) -> int:
     if args.annotate and args.format == "hoa":
         raise LtlcertError("HOA has no place for the annotation; use --format text, json or "
                            "dot with --annotate")
-    aut = translate(args.formula, max_states=args.max_states)
+    aut = translate(args.formula, max_states=args.max_states, max_work=args.max_work,
+                    max_seconds=args.max_seconds)
     annotation = annotate(aut, _letters(aut, args.exclusive_ap)) if args.annotate else None
     text = render(aut, args.format, annotation, keep_epsilon=args.keep_epsilon)
     print(text if text.endswith("\n") else text + "\n", end="")
