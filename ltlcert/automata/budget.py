@@ -36,7 +36,7 @@ obligation sets costs more than a table entry), so the clock is also read every
 is the backstop and not the budget; 8 s leaves room for the post-processing that follows
 the last step within a 10 s bound."""
 
-CLOCK_EVERY = 20_000
+CLOCK_EVERY = 4_000
 """Steps between two reads of the clock (a few ms)."""
 
 

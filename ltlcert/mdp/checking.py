@@ -213,8 +213,12 @@ def _pmax_layers(mdp: FiniteMDP, ldba: LDBA, order: list[int], start: float) -> 
         inner = nq == q
         exit_values = np.zeros(mdp.n_states)
         for q2 in np.unique(nq[~inner]).tolist():
-            v, qv = bellman(mdp.transitions, zero, g, x[q2], 1.0)
             sel = nq == q2
+            lo, hi = x[q2].min(), x[q2].max()
+            if lo == hi:      # e.g. the accepting sink: every choice is optimal, no matvec
+                exit_values[sel] = lo
+                continue      # choice[q, sel] stays the first choice
+            v, qv = bellman(mdp.transitions, zero, g, x[q2], 1.0)
             exit_values[sel] = v[sel]
             choice[q, sel] = greedy(qv, v, g, cs)[sel]
         r = max_first_hit(mdp, ~inner, np.clip(exit_values, 0.0, 1.0))

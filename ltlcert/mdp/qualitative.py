@@ -114,49 +114,93 @@ MAX_SWEEPS = 12
 
 def _sweep_backward(mdp: FiniteMDP, target: np.ndarray, choices: np.ndarray | None):
     """Backward reachability by forward sweeps R ← R ∪ {s : an allowed choice may enter R},
-    without the transposed graph; None if it needs more than MAX_SWEEPS sweeps."""
+    without the transposed graph: ``(reached, layer)``, or None if it needs more than
+    MAX_SWEEPS sweeps.
+
+    A sweep is one gather over the transition entries and two ``reduceat`` (entries →
+    choices → states): every choice has an entry and every state a choice (FiniteMDP
+    validates both), so no segment is empty. Once most states are reached, a sweep looks
+    only at the entries of the states not yet reached.
+    """
     t = mdp.transitions
-    state_ptr = t.indptr[mdp.row_groups]
-    allowed = None if choices is None else np.repeat(choices, np.diff(t.indptr))
     layer = np.where(target, 0, -1).astype(np.int32)
     reached = target.copy()
+    starts, groups = t.indptr[:-1], mdp.row_groups[:-1]
     for k in range(1, MAX_SWEEPS + 1):
-        hit = reached[t.indices]
-        if allowed is not None:
-            hit &= allowed
-        new = np.logical_or.reduceat(hit, state_ptr[:-1]) & ~reached if hit.size else hit[:0]
-        if not new.any():
+        todo = np.flatnonzero(~reached)
+        if todo.size == 0:
+            break
+        if 4 * todo.size < mdp.n_states:
+            new = todo[_any_choice_enters(mdp, todo, reached, choices)]
+        else:
+            hit = np.logical_or.reduceat(reached[t.indices], starts)      # per choice
+            if choices is not None:
+                hit &= choices
+            new = np.flatnonzero(np.logical_or.reduceat(hit, groups) & ~reached)
+        if new.size == 0:
             break
         layer[new] = k
-        reached |= new
+        reached[new] = True
     else:
         return None
-    # toward[s]: a successor one layer closer, through an allowed choice.
-    src = np.repeat(np.arange(mdp.n_states), np.diff(state_ptr))
-    good = (layer[t.indices] >= 0) & (layer[t.indices] == layer[src] - 1)
-    if allowed is not None:
-        good &= allowed
+    return reached, layer
+
+
+def _any_choice_enters(mdp: FiniteMDP, states: np.ndarray, reached: np.ndarray,
+                       choices: np.ndarray | None) -> np.ndarray:
+    """(len(states),) bool: whether an allowed choice of each state has a successor in
+    ``reached``; reads only those states' entries."""
+    t, g = mdp.transitions, mdp.row_groups
+    lo, hi = t.indptr[g[states]], t.indptr[g[states + 1]]
+    length = hi - lo
+    ptr = np.concatenate([[0], np.cumsum(length)])
+    entries = _ranges(lo, length, int(ptr[-1]))
+    hit = reached[t.indices[entries]]
+    if choices is not None:
+        hit &= choices[mdp.entry_rows()[entries]]
+    return np.logical_or.reduceat(hit, ptr[:-1]) if hit.size else np.zeros(len(states), bool)
+
+
+def _ranges(lo: np.ndarray, length: np.ndarray, total: int) -> np.ndarray:
+    """The concatenation of arange(lo[i], lo[i] + length[i]) (lengths > 0)."""
+    step = np.ones(total, dtype=np.int64)
+    ends = np.cumsum(length)
+    step[0] = lo[0]
+    step[ends[:-1]] = lo[1:] - (lo[:-1] + length[:-1] - 1)
+    return np.cumsum(step)
+
+
+def _toward(mdp: FiniteMDP, target: np.ndarray, reached: np.ndarray, layer: np.ndarray,
+            choices: np.ndarray | None) -> np.ndarray:
+    """toward[s]: a successor one sweep layer closer to the target, through an allowed
+    choice (-1 on targets and unreached states)."""
+    t = mdp.transitions
+    lay = layer[t.indices]
+    good = (lay >= 0) & (lay == layer[mdp.entry_states()] - 1)
+    if choices is not None:
+        good &= choices[mdp.entry_rows()]
     first = np.where(good, np.arange(good.size), good.size)
-    pick = np.minimum.reduceat(first, state_ptr[:-1]) if good.size else first
+    pick = np.minimum.reduceat(first, t.indptr[mdp.row_groups[:-1]])
     toward = np.where(pick < good.size, t.indices[np.minimum(pick, good.size - 1)], -1)
     toward = toward.astype(np.int64)
     toward[target | ~reached] = -1
-    return reached, toward
+    return toward
 
 
-def backward_reachable(mdp: FiniteMDP, target: np.ndarray, choices: np.ndarray | None = None,
-                       within: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """States that reach ``target`` with positive probability using allowed ``choices`` and
-    passing only through ``within`` (default all). Returns ``(mask (n,), toward (n,))``:
-    ``toward[s]`` is a successor of s one BFS layer closer to the target (-1 on targets).
-    """
-    n = mdp.n_states
-    if within is not None:                                # only edges leaving allowed states
-        inside = within[mdp.choice_state]
-        choices = inside if choices is None else choices & inside
-    swept = _sweep_backward(mdp, np.asarray(target, dtype=bool), choices)
+def _allowed(mdp: FiniteMDP, choices: np.ndarray | None, within: np.ndarray | None):
+    if within is None:
+        return choices
+    inside = within[mdp.choice_state]                     # only edges leaving allowed states
+    return inside if choices is None else choices & inside
+
+
+def _search(mdp: FiniteMDP, target: np.ndarray, choices: np.ndarray | None):
+    """(reached, layer, toward): sweeps give the layers (toward None until asked for), a
+    BFS on the transposed graph the toward array (layer None)."""
+    swept = _sweep_backward(mdp, target, choices)
     if swept is not None:
-        return swept
+        return swept[0], swept[1], None
+    n = mdp.n_states
     indptr, src, choice = _reverse(mdp)
     if choices is None:
         indices, ptr = src, indptr
@@ -173,7 +217,23 @@ def backward_reachable(mdp: FiniteMDP, target: np.ndarray, choices: np.ndarray |
     mask[order] = True
     toward = pred[:n].astype(np.int64)
     toward[(toward == n) | (toward < 0)] = -1
-    return mask[:n], toward
+    return mask[:n], None, toward
+
+
+def backward_reachable(mdp: FiniteMDP, target: np.ndarray, choices: np.ndarray | None = None,
+                       within: np.ndarray | None = None, *, want_toward: bool = True
+                       ) -> tuple[np.ndarray, np.ndarray | None]:
+    """States that reach ``target`` with positive probability using allowed ``choices`` and
+    passing only through ``within`` (default all). Returns ``(mask (n,), toward (n,))``:
+    ``toward[s]`` is a successor of s one BFS layer closer to the target (-1 on targets);
+    None unless ``want_toward`` (on shallow graphs it costs more than the mask).
+    """
+    target = np.asarray(target, dtype=bool)
+    choices = _allowed(mdp, choices, within)
+    reached, layer, toward = _search(mdp, target, choices)
+    if want_toward and toward is None:
+        toward = _toward(mdp, target, reached, layer, choices)
+    return reached, toward if want_toward else None
 
 
 def attractor_policy(mdp: FiniteMDP, toward: np.ndarray, choices: np.ndarray | None = None,
@@ -187,7 +247,7 @@ def attractor_policy(mdp: FiniteMDP, toward: np.ndarray, choices: np.ndarray | N
     allowed = np.ones(mdp.n_choices, bool) if choices is None else choices
     cs, er = mdp.choice_state, mdp.entry_rows()
     big = np.iinfo(np.int64).max
-    hit = allowed[er] & (mdp.transitions.indices == toward[cs[er]])
+    hit = allowed[er] & (mdp.transitions.indices == toward[mdp.entry_states()])
     policy = _first_choice(mdp, np.bincount(er[hit], minlength=mdp.n_choices) > 0, big)
     fallback = _first_choice(mdp, allowed, big)
     if goal_choices is not None:
@@ -209,23 +269,36 @@ def prob0_max(mdp: FiniteMDP, target: np.ndarray) -> np.ndarray:
 
 
 def prob1_max(mdp: FiniteMDP, target: np.ndarray, *, within: np.ndarray | None = None,
-              return_policy: bool = False):
+              return_policy: bool = False, search=None):
     """(n,) bool: states with Pmax(◇ target) = 1; optionally also a policy (n,) achieving it.
 
     Greatest fixpoint U of "reach the target inside U, using choices that stay in U"; the
-    inner least fixpoint is one backward BFS over the choices that stay in U. With ``within``
-    the paths may only pass through those states (Pmax(within U target) = 1).
+    inner least fixpoint is one backward search over the choices that stay in U. With
+    ``within`` the paths may only pass through those states (Pmax(within U target) = 1).
+    ``search``: the ``(reached, layer, toward)`` of a backward search from ``target`` with
+    every choice of the ``within`` states (Prob0's), reused as the first iteration when no
+    choice of U leaves U (the searches then coincide: Prob0's never enters a state outside
+    U, from which the target is unreachable).
     """
+    target = np.asarray(target, dtype=bool)
     u = np.ones(mdp.n_states, dtype=bool) if within is None else within | target
     while True:
         safe = ~_choices_leaving(mdp, u)
-        r, toward = backward_reachable(mdp, target, safe, within=u)
-        r &= u
+        choices = _allowed(mdp, safe, u)
+        if search is not None and safe[u[mdp.choice_state]].all():
+            found = search
+        else:
+            found = _search(mdp, target, choices)
+        search = None
+        r = found[0] & u
         if np.array_equal(r, u):
             break
         u = r
     if not return_policy:
         return u
+    reached, layer, toward = found
+    if toward is None:
+        toward = _toward(mdp, target, reached, layer, choices)
     policy = attractor_policy(mdp, np.where(target, -1, toward), safe)
     return u, policy
 
@@ -238,7 +311,7 @@ def prob0_min(mdp: FiniteMDP, target: np.ndarray) -> np.ndarray:
     r = np.array(target, dtype=bool)
     er, dst, cs = mdp.entry_rows(), mdp.transitions.indices, mdp.choice_state
     while True:
-        hits = np.bincount(er[r[dst]], minlength=mdp.n_choices) > 0
+        hits = np.logical_or.reduceat(r[dst], mdp.transitions.indptr[:-1])
         all_hit = np.bincount(cs[~hits], minlength=mdp.n_states) == 0
         new = r | all_hit
         if np.array_equal(new, r):

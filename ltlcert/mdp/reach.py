@@ -30,8 +30,8 @@ import scipy.sparse as sp
 
 from ltlcert.errors import ModelError
 from ltlcert.mdp.model import FiniteMDP
-from ltlcert.mdp.qualitative import (_choices_leaving, attractor_policy, backward_reachable,
-                                     maximal_end_components, prob1_max)
+from ltlcert.mdp.qualitative import (_choices_leaving, _search, attractor_policy,
+                                     backward_reachable, maximal_end_components, prob1_max)
 from ltlcert.mdp.solve import bellman, greedy, policy_matrix, solve_linear
 
 __all__ = ["ReachResult", "max_reachability", "max_first_hit"]
@@ -79,10 +79,13 @@ def max_first_hit(mdp: FiniteMDP, fixed: np.ndarray, fixed_values: np.ndarray, *
     inner = ~fixed
     values = np.where(fixed, fixed_values, 0.0)
     positive = fixed & (fixed_values > 0)
-    s0 = inner & ~backward_reachable(mdp, positive, within=inner)[0]
+    search = _search(mdp, positive, inner[mdp.choice_state])
+    s0 = inner & ~search[0]
     one = fixed & (fixed_values >= 1.0)
-    # Prob1 ⊆ ¬Prob0: start its greatest fixpoint from the states that may reach a value.
-    s1, policy = prob1_max(mdp, one, within=inner & ~s0, return_policy=True)
+    # Prob1 ⊆ ¬Prob0: start its greatest fixpoint from the states that may reach a value
+    # (reachability: the same target, so Prob0's search can be its first iteration).
+    s1, policy = prob1_max(mdp, one, within=inner & ~s0, return_policy=True,
+                           search=search if np.array_equal(one, positive) else None)
     s1 &= inner
     values[s1] = 1.0
     u = inner & ~(s0 | s1)
