@@ -44,12 +44,12 @@ class EndComponents(NamedTuple):
 
 def _choices_leaving(mdp: FiniteMDP, inside: np.ndarray, comp: np.ndarray | None = None) -> np.ndarray:
     """(n_choices,) bool: choices with a successor outside ``inside`` or in another component."""
-    er = mdp.entry_rows()
     dst = mdp.transitions.indices
     bad = ~inside[dst]
     if comp is not None:
-        bad |= comp[dst] != comp[mdp.choice_state[er]]
-    return np.bincount(er[bad], minlength=mdp.n_choices) > 0
+        bad |= comp[dst] != comp[mdp.entry_states()]
+    # Every choice has an entry (FiniteMDP validates it): no empty segment.
+    return np.logical_or.reduceat(bad, mdp.transitions.indptr[:-1])
 
 
 def maximal_end_components(mdp: FiniteMDP, choices: np.ndarray | None = None) -> EndComponents:
@@ -151,14 +151,17 @@ def _any_choice_enters(mdp: FiniteMDP, states: np.ndarray, reached: np.ndarray,
     """(len(states),) bool: whether an allowed choice of each state has a successor in
     ``reached``; reads only those states' entries."""
     t, g = mdp.transitions, mdp.row_groups
-    lo, hi = t.indptr[g[states]], t.indptr[g[states + 1]]
-    length = hi - lo
-    ptr = np.concatenate([[0], np.cumsum(length)])
-    entries = _ranges(lo, length, int(ptr[-1]))
-    hit = reached[t.indices[entries]]
+    n_ch = g[states + 1] - g[states]
+    choice_ptr = np.concatenate([[0], np.cumsum(n_ch)])
+    ch = _ranges(g[states], n_ch, int(choice_ptr[-1]))
+    length = t.indptr[ch + 1] - t.indptr[ch]
+    entry_ptr = np.concatenate([[0], np.cumsum(length)])
+    hit = np.logical_or.reduceat(reached[t.indices[_ranges(t.indptr[ch], length,
+                                                           int(entry_ptr[-1]))]],
+                                 entry_ptr[:-1])                           # per choice
     if choices is not None:
-        hit &= choices[mdp.entry_rows()[entries]]
-    return np.logical_or.reduceat(hit, ptr[:-1]) if hit.size else np.zeros(len(states), bool)
+        hit &= choices[ch]
+    return np.logical_or.reduceat(hit, choice_ptr[:-1])
 
 
 def _ranges(lo: np.ndarray, length: np.ndarray, total: int) -> np.ndarray:
@@ -185,6 +188,28 @@ def _toward(mdp: FiniteMDP, target: np.ndarray, reached: np.ndarray, layer: np.n
     toward = toward.astype(np.int64)
     toward[target | ~reached] = -1
     return toward
+
+
+def _layer_policy(mdp: FiniteMDP, target: np.ndarray, reached: np.ndarray,
+                  layer: np.ndarray, choices: np.ndarray | None) -> np.ndarray:
+    """:func:`attractor_policy` toward the target from sweep layers, without ``toward``:
+    per state the first allowed choice with a successor one layer closer (a choice's
+    smallest successor layer is never below its state's minus one), elsewhere the first
+    allowed choice (or the state's first)."""
+    t = mdp.transitions
+    lay = layer[t.indices]
+    nearest = np.minimum.reduceat(np.where(lay >= 0, lay, np.iinfo(np.int32).max),
+                                  t.indptr[:-1])
+    progress = nearest == layer[mdp.choice_state] - 1
+    if choices is not None:
+        progress &= choices
+    progress &= (reached & ~target)[mdp.choice_state]
+    big = np.iinfo(np.int64).max
+    policy = _first_choice(mdp, progress, big)
+    fallback = _first_choice(mdp, np.ones(mdp.n_choices, bool) if choices is None else choices,
+                             big)
+    policy = np.where(policy != big, policy, fallback)
+    return np.where(policy != big, policy, mdp.row_groups[:-1])
 
 
 def _allowed(mdp: FiniteMDP, choices: np.ndarray | None, within: np.ndarray | None):
@@ -298,7 +323,7 @@ def prob1_max(mdp: FiniteMDP, target: np.ndarray, *, within: np.ndarray | None =
         return u
     reached, layer, toward = found
     if toward is None:
-        toward = _toward(mdp, target, reached, layer, choices)
+        return u, _layer_policy(mdp, target, reached, layer, safe)
     policy = attractor_policy(mdp, np.where(target, -1, toward), safe)
     return u, policy
 

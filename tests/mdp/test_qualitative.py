@@ -96,3 +96,33 @@ def test_backward_reachability_sweeps_and_bfs_agree(mdp, restrict, max_sweeps):
             assert graph[x, toward[x]]
             x, path = toward[x], path + 1
             assert path <= mdp.n_states
+
+
+@settings(max_examples=50)
+@given(st.lists(st.integers(0, 4), min_size=1, max_size=30))
+def test_segment_ids_and_ranges_match_numpy(lengths):
+    from ltlcert.mdp.model import _segment_ids
+    from ltlcert.mdp.qualitative import _ranges
+
+    ptr = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
+    want = np.repeat(np.arange(len(lengths)), lengths)
+    assert np.array_equal(_segment_ids(ptr, int(ptr[-1])), want)
+    lo = np.cumsum([0] + lengths[:-1]) * 3 + 1          # ranges at arbitrary offsets
+    keep = np.array(lengths) > 0
+    got = _ranges(lo[keep], np.array(lengths)[keep], int(sum(lengths))) if keep.any() else []
+    assert list(got) == [x for a, b in zip(lo, lengths) for x in range(a, a + b)]
+
+
+@settings(max_examples=30)
+@given(random_models)
+def test_prob1_reuses_prob0s_search_only_when_it_is_the_same(mdp):
+    # max_first_hit hands Prob0's search to Prob1; the answer and policy must not change.
+    from ltlcert.mdp.qualitative import _search
+
+    target = mdp.labels["t"]
+    inner = ~target
+    search = _search(mdp, target, inner[mdp.choice_state])
+    within = inner & search[0]
+    plain = prob1_max(mdp, target, within=within, return_policy=True)
+    hinted = prob1_max(mdp, target, within=within, return_policy=True, search=search)
+    assert np.array_equal(plain[0], hinted[0]) and np.array_equal(plain[1], hinted[1])
