@@ -8,7 +8,13 @@ the propositions in ``pos_mask`` and the negations of those in ``neg_mask``. ``(
 
 :func:`cubes_of` computes the prime implicants by Quine–McCluskey (with don't-cares, which
 may be covered or not) and then covers the required letters with the essential primes and a
-greedy choice of the rest, which is exact enough for the small k (≤ 10) of automata guards.
+greedy choice of the rest, which is exact enough for the small k of automata guards. From
+:data:`ISOP_APS` propositions on, where Quine–McCluskey's up to 3**k implicants take seconds
+per guard (the five-pair strong-fairness automaton over 10 propositions took 16 s to write
+as HOA), it uses Minato–Morreale's irredundant sum of products instead (S. Minato, "Fast
+generation of prime-irredundant covers from binary decision diagrams", IEICE Trans.
+Fundamentals, 1993), recursive on the truth table halves: every cube is prime within the
+recursion and none is redundant, and it runs in time about linear in 2**k per level.
 """
 
 from __future__ import annotations
@@ -23,8 +29,10 @@ __all__ = ["Cube", "cubes_of", "cube_letters", "cubes_letters", "guard_to_string
            "guard_to_hoa", "MAX_GUARD_APS"]
 
 Cube = tuple[int, int]
-#: Largest number of propositions :func:`cubes_of` accepts (3**k candidate implicants).
+#: Largest number of propositions :func:`cubes_of` accepts.
 MAX_GUARD_APS = 16
+#: From this many propositions on, :func:`cubes_of` uses the ISOP cover (module docstring).
+ISOP_APS = 7
 
 
 def cube_letters(cube: Cube, k: int) -> np.ndarray:
@@ -104,6 +112,8 @@ def cubes_of(on: np.ndarray, dont_care: np.ndarray | None = None) -> list[Cube]:
         raise ValueError(f"dont_care has shape {dc.shape}, expected {on.shape}")
     if not on.any():
         return []
+    if k >= ISOP_APS:
+        return sorted(_isop(on, on | dc, k)[0], key=lambda c: _cube_sort_key(c, k))
     allowed = {int(x) for x in np.flatnonzero(on | dc)}
     full = (1 << k) - 1
     primes = sorted(_prime_implicants(allowed, k), key=lambda p: (-bin(p[1]).count("1"), p))
@@ -136,6 +146,27 @@ def cubes_of(on: np.ndarray, dont_care: np.ndarray | None = None) -> list[Cube]:
         care = full & ~free
         cubes.append((value & care, care & ~value))
     return sorted(cubes, key=lambda c: _cube_sort_key(c, k))
+
+
+def _isop(lower: np.ndarray, upper: np.ndarray, k: int) -> tuple[list[Cube], np.ndarray]:
+    """Irredundant cubes C with lower ⊆ ∪C ⊆ upper over propositions 0..k-1, and ∪C.
+
+    Split on the top proposition v (the high half of the table is v = 1): cubes that need
+    ¬v cover what v = 1 cannot, cubes that need v likewise, and the rest is covered by
+    cubes free of v inside upper's both halves.
+    """
+    if not lower.any():
+        return [], np.zeros_like(lower)
+    if upper.all():
+        return [(0, 0)], np.ones_like(lower)
+    v = k - 1
+    half, bit = 1 << v, 1 << v
+    l0, l1, u0, u1 = lower[:half], lower[half:], upper[:half], upper[half:]
+    c0, cov0 = _isop(l0 & ~u1, u0, v)
+    c1, cov1 = _isop(l1 & ~u0, u1, v)
+    cs, covs = _isop((l0 & ~cov0) | (l1 & ~cov1), u0 & u1, v)
+    cubes = [(p, n | bit) for p, n in c0] + [(p | bit, n) for p, n in c1] + cs
+    return cubes, np.concatenate([cov0 | covs, cov1 | covs])
 
 
 def _literals(cube: Cube, names: Sequence[str]) -> list[str]:

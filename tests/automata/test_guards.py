@@ -101,3 +101,26 @@ def test_bad_tables():
         cubes_of(np.ones(3, bool))
     with pytest.raises(ValueError, match="dont_care"):
         cubes_of(np.ones(4, bool), np.ones(2, bool))
+
+
+@pytest.mark.parametrize("k", [7, 8, 10])
+def test_isop_covers_exactly_within_the_dont_cares(k):
+    # From ISOP_APS propositions on cubes_of uses Minato–Morreale's ISOP (Quine–McCluskey's
+    # 3**k implicants took seconds a guard); the cover must stay exact and irredundant.
+    from ltlcert.automata.guards import ISOP_APS, cubes_letters, cubes_of
+
+    assert k >= ISOP_APS
+    rng = np.random.default_rng(k)
+    for _ in range(40):
+        on = rng.random(1 << k) < rng.random()
+        dc = (rng.random(1 << k) < 0.3) & ~on
+        cubes = cubes_of(on, dc)
+        cover = cubes_letters(cubes, k)
+        assert (cover >= on).all() and not (cover & ~(on | dc)).any()
+        for i in range(len(cubes)):       # irredundant: no cube can be dropped
+            rest = cubes_letters(cubes[:i] + cubes[i + 1:], k)
+            assert not (rest >= on).all()
+    assert cubes_of(np.ones(1 << k, bool)) == [(0, 0)]
+    one = np.zeros(1 << k, bool)
+    one[5] = True
+    assert cubes_of(one) == [(5, ((1 << k) - 1) & ~5)]

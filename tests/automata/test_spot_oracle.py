@@ -3,17 +3,20 @@
 For the literature formulas and 240 random ones (Spot's ``randltl``, every operator, seeded),
 Spot reads the HOA ltlcert writes (with ε composed away, and with ε kept as the proposition
 ``epsilon``) and decides ``spot.are_equivalent(automaton, formula)``. Each decision runs in
-a forked child killed after :data:`TIMEOUT_S` seconds (complementing a nondeterministic
-automaton can take long); a formula that times out is counted and reported, never passed:
-for it the child has already decided the cheap half, L(A) ⊆ L(φ) (A × Spot's automaton of
-¬φ is empty), which must hold, and a large majority of the formulas must be proven
-equivalent. A disagreement fails with Spot's separating word.
+a forked child: it first decides the cheap half, L(A) ⊆ L(φ) (A × Spot's automaton of ¬φ
+is empty), which must hold, then gets :data:`TIMEOUT_S` seconds of CPU time
+(``RLIMIT_CPU``: CPU, not wall-clock, so a loaded CI machine does not turn proofs into
+timeouts) for the equivalence (complementing a nondeterministic automaton can take long). A
+formula that times out is counted and reported, never passed, and a large majority must be
+proven equivalent. A disagreement fails with Spot's separating word.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import resource
 import signal
 import sys
 import time
@@ -24,7 +27,10 @@ import spot
 from ltlcert.automata import to_hoa, translate
 from ltlcert.automata.catalog import LITERATURE
 
-TIMEOUT_S = 3.0
+TIMEOUT_S = 3
+"""CPU seconds for each equivalence check."""
+WALL_S = 120.0
+"""Wall-clock safety net per formula (translation, parse and inclusion take milliseconds)."""
 N_RANDOM = 240
 MIN_PROVEN = 0.95
 """Share of formulas that must be proven equivalent (the rest timed out, half proven)."""
@@ -44,13 +50,16 @@ def _decide(formula: str) -> dict:
     out["word"] = None if word is None else str(word)
     yield out
     if word is None:
+        used = resource.getrusage(resource.RUSAGE_SELF)
+        cpu = math.ceil(used.ru_utime + used.ru_stime + TIMEOUT_S)
+        resource.setrlimit(resource.RLIMIT_CPU, (cpu, cpu + 5))    # SIGXCPU ends the child
         out["equivalent"] = bool(spot.are_equivalent(a, f))
         if not out["equivalent"]:   # the separating word, for the message
             out["word"] = str(spot.translate(f).intersecting_word(spot.complement(a)))
         yield out
 
 
-def check(formula: str, timeout: float = TIMEOUT_S) -> dict:
+def check(formula: str, timeout: float = WALL_S) -> dict:
     """The child's last report: {"parsed", "included", "equivalent"?, "word"} (no
     "equivalent" key: timed out after the inclusion)."""
     r, w = os.pipe()
@@ -153,3 +162,12 @@ def test_spot_parses_every_hoa_file_the_cli_writes(tmp_path, capsys):
             path = tmp_path / "a.hoa"
             path.write_text(capsys.readouterr().out)
             assert spot.automaton(str(path)).num_states() >= 1
+
+
+def test_a_slow_equivalence_is_counted_not_passed():
+    # Spot needs minutes to complement the five-pair strong-fairness LDBA (34 states, m = 5):
+    # the child is stopped after TIMEOUT_S CPU seconds with only the inclusion proven, and
+    # _run counts it as timed out instead of equivalent.
+    five = " & ".join(f"(GF a{i} -> GF b{i})" for i in range(1, 6))
+    tally = _run([five])            # asserts parsed and L(A) ⊆ L(φ) on the way
+    assert tally["timed out"] == [five] and tally["equivalent"] == 0

@@ -29,12 +29,13 @@ LIMIT_S, MEMORY = 10.0, 1 << 30
 
 _CHILD = """
 import json, resource, sys, time
-from ltlcert.automata import translate
+from ltlcert.automata import to_hoa, translate
 from ltlcert.errors import TranslationLimitError
 resource.setrlimit(resource.RLIMIT_AS, ({mem}, {mem}))   # after the imports: all of it counts
 t = time.perf_counter()
-try:
-    out = {{"outcome": "ok", "states": translate(sys.argv[1]).n_states}}
+try:   # what `ltlcert translate FORMULA` does: translate, then write HOA
+    aut = translate(sys.argv[1])
+    out = {{"outcome": "ok", "states": aut.n_states, "hoa_bytes": len(to_hoa(aut))}}
 except TranslationLimitError as err:
     out = {{"outcome": "limit", "message": str(err)}}
 except MemoryError:
