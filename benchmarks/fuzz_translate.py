@@ -6,7 +6,8 @@ TranslationLimitError within 10 s and 1 GB at the default limits (issue 15, item
 Formulas: Spot's ``randltl`` (2–10 propositions, tree sizes 10–45, every operator, seeded)
 and families chosen to be hard for a tableau: n strong-fairness pairs and their negations,
 mixed GF/FG conjunctions and disjunctions, response conjunctions, U and X chains, nested
-G/F/U. Each formula runs in its own forked child under ``RLIMIT_AS`` = 1 GB (so the
+G/F/U. Each formula is translated and written as HOA (what ``ltlcert translate`` does) in
+its own forked child under ``RLIMIT_AS`` = 1 GB (so the
 memory bound is enforced, not sampled), is killed after ``--timeout`` seconds (default 30,
 to see how far past 10 s a slow one goes), and its child's peak RSS comes from ``wait4``.
 Prints the slowest formulas, the counts per outcome, and exits 1 if any formula took
@@ -26,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from ltlcert.automata import translate  # noqa: E402  (imported before forking)
+from ltlcert.automata import to_hoa, translate  # noqa: E402  (imported before forking)
 from ltlcert.errors import TranslationLimitError  # noqa: E402
 
 LIMIT_S = 10.0
@@ -74,9 +75,9 @@ def run_one(formula: str, timeout: float) -> dict:
         os.close(r)
         resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
         t = time.perf_counter()
-        try:
+        try:           # what `ltlcert translate FORMULA` does: translate, write HOA
             aut = translate(formula)
-            res = {"outcome": "ok", "states": aut.n_states}
+            res = {"outcome": "ok", "states": aut.n_states, "hoa_bytes": len(to_hoa(aut))}
         except TranslationLimitError as err:
             res = {"outcome": "limit", "message": str(err)[:200]}
         except MemoryError:

@@ -133,3 +133,26 @@ def test_fuzz_families_sample_stays_within_the_bounds():
         res = fuzz.run_one(f, timeout=LIMIT_S + 5)
         assert res["outcome"] in ("ok", "limit"), (f, res)
         assert res["time_s"] < LIMIT_S and res["rss_mb"] < MEMORY >> 20, (f, res)
+
+
+@pytest.mark.parametrize("formula", [
+    "(a1 U (b1 U G c1)) | (a2 U (b2 U G c2))",       # "or" of nondeterministic parts
+    "(GF a & FG b) | (GF c & FG d) | G e",
+    "(GF a <-> GF b) & (GF c <-> GF d)",              # "and" of "or"s
+    "(FG a | GF b) & G(c -> F d) & FG(a | c)",        # shared propositions
+    "!((GF a -> GF b) & (GF c -> GF d) & (GF a -> GF c))",
+    # Needs the parts' earlier jumps in the Q_N tuple: with only jumps made at the same
+    # time (a mutant of compose) this one loses words (found by Spot on randltl pairs).
+    "(G p1 xor GF(!p0 | p2)) & (F p1 R F p2)",
+])
+def test_composed_automata_are_right_on_lassos(formula):
+    aut = translate(formula)
+    check_ldba(aut)
+    f = parse(formula)
+    rng = __import__("random").Random(formula)
+    for _ in range(400):
+        prefix = tuple(frozenset(rng.sample(aut.aps, rng.randint(0, len(aut.aps))))
+                       for _ in range(rng.randint(0, 3)))
+        loop = tuple(frozenset(rng.sample(aut.aps, rng.randint(0, len(aut.aps))))
+                     for _ in range(rng.randint(1, 4)))
+        assert accepts(aut, prefix, loop) == holds(f, prefix, loop), (prefix, loop)
