@@ -112,6 +112,12 @@ def cubes_of(on: np.ndarray, dont_care: np.ndarray | None = None) -> list[Cube]:
         raise ValueError(f"dont_care has shape {dc.shape}, expected {on.shape}")
     if not on.any():
         return []
+    members = np.flatnonzero(on)
+    if not dc.any() and _is_cube(members):    # the unique minimal cover, found directly
+        full = (1 << k) - 1
+        care = full & ~(int(np.bitwise_and.reduce(members)) ^ int(np.bitwise_or.reduce(members)))
+        value = int(members[0]) & care
+        return [(value, care & ~value)]
     if k >= ISOP_APS:
         return sorted(_isop(on, on | dc, k)[0], key=lambda c: _cube_sort_key(c, k))
     allowed = {int(x) for x in np.flatnonzero(on | dc)}
@@ -146,6 +152,13 @@ def cubes_of(on: np.ndarray, dont_care: np.ndarray | None = None) -> list[Cube]:
         care = full & ~free
         cubes.append((value & care, care & ~value))
     return sorted(cubes, key=lambda c: _cube_sort_key(c, k))
+
+
+def _is_cube(members: np.ndarray) -> bool:
+    """Whether the sorted letters ``members`` are exactly one cube: the bits on which they
+    differ are free, and all 2**free combinations occur."""
+    free = int(np.bitwise_and.reduce(members)) ^ int(np.bitwise_or.reduce(members))
+    return members.size == 1 << bin(free).count("1")
 
 
 def _isop(lower: np.ndarray, upper: np.ndarray, k: int) -> tuple[list[Cube], np.ndarray]:

@@ -62,8 +62,10 @@ def _letter_groups(aut: LDBA, q: int) -> dict[tuple[int, int], np.ndarray]:
     """Letter edges of q as {(target, marks): letters (2**k,) bool}."""
     # Unique (target, marks) rows, not one packed int: target << m would overflow int64.
     pairs = np.stack([aut.next[q].astype(np.int64), aut.acc_bits()[q]], axis=1)
-    return {(int(t), int(mk)): (pairs == (t, mk)).all(axis=1)
-            for t, mk in np.unique(pairs, axis=0)}
+    uniq, inverse = np.unique(pairs, axis=0, return_inverse=True)
+    masks = np.zeros((len(uniq), pairs.shape[0]), dtype=bool)
+    masks[inverse.ravel(), np.arange(pairs.shape[0])] = True      # one pass, not one per group
+    return {(int(t), int(mk)): masks[i] for i, (t, mk) in enumerate(uniq.tolist())}
 
 
 def _state_edges(aut: LDBA, q: int, keep_epsilon: bool) -> list[tuple[int, int, np.ndarray]]:
