@@ -76,7 +76,9 @@ class DRNError(_LineError):
 
 
 class TranslationLimitError(LtlcertError):
-    """A translation would exceed its ``max_states`` bound."""
+    """A translation would exceed one of its limits: ``max_states`` (states of an intermediate
+    automaton), ``max_work`` (steps), ``max_seconds`` (wall clock), or the proposition and
+    nesting bounds; the message names which."""
 
 
 class ConfigError(LtlcertError, ValueError):
