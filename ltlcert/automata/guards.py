@@ -172,6 +172,12 @@ def _isop(lower: np.ndarray, upper: np.ndarray, k: int) -> tuple[list[Cube], np.
         return [], np.zeros_like(lower)
     if upper.all():
         return [(0, 0)], np.ones_like(lower)
+    members = np.flatnonzero(upper)
+    if members.size <= 64 and _is_cube(members):      # upper is one cube: it covers lower
+        free = int(np.bitwise_and.reduce(members)) ^ int(np.bitwise_or.reduce(members))
+        care = ((1 << k) - 1) & ~free
+        value = int(members[0]) & care
+        return [(value, care & ~value)], upper.copy()
     v = k - 1
     half, bit = 1 << v, 1 << v
     l0, l1, u0, u1 = lower[:half], lower[half:], upper[:half], upper[half:]
