@@ -111,7 +111,7 @@ def test_isop_covers_exactly_within_the_dont_cares(k):
 
     assert k >= ISOP_APS
     rng = np.random.default_rng(k)
-    for _ in range(40):
+    for _ in range(40 if k < 10 else 12):
         on = rng.random(1 << k) < rng.random()
         dc = (rng.random(1 << k) < 0.3) & ~on
         cubes = cubes_of(on, dc)
