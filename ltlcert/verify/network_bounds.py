@@ -1,0 +1,236 @@
+"""Bounds on the actor's action over boxes of the car's state, observation map included.
+
+The actor is a ReLU network with a tanh output (:class:`~ltlcert.rl.networks.BatchedMLP`),
+fed the observation (x, y, cos θ, sin θ, one-hot q, V bits) of ``ltlcert.envs.product_env``
+in float32. Over a box [x] × [y] × [θ] with q and V fixed this module computes an interval of
+actions that contains the action the float32 policy outputs at every state of the box:
+
+1. **Observation box** (:func:`observation_box`): x, y as given, cos and sin of the θ
+   interval exactly (:func:`~ltlcert.verify.intervals.icos`), q and V as constants; every
+   entry widened by one float32 ulp for the cast to float32.
+2. **Pre-activation bounds**: interval bound propagation (IBP; Gowal et al. 2018, "On the
+   effectiveness of interval bound propagation for training verifiably robust models"), and,
+   with ``method="crown"``, the linear relaxation of CROWN (Zhang et al. 2018, "Efficient
+   neural network robustness certification with general activation functions"): each ReLU
+   between pre-activation bounds l < 0 < u is bounded above by u(z − l)/(u − l) and below by
+   αz (α = 1 if u > −l, else 0), and the output is back-substituted to a linear function of
+   the input whose extremes over the box are exact. CROWN's bounds are intersected with
+   IBP's, so they are never looser. Every layer's bounds come from CROWN in turn.
+3. **Float32 rounding** (:func:`rounding_margin`): the float32 network differs from the exact
+   one by at most E_L, propagated as E_k = E_{k−1}|W_k| + γ(n_k)((M_{k−1} + E_{k−1})|W_k| +
+   |b_k|), with M the magnitude bound of the layer input and γ(n) = n u/(1 − n u) (Higham,
+   *Accuracy and Stability of Numerical Algorithms*, 2002, §3.1) at u = 2⁻²³ — twice float32's
+   unit roundoff, which also covers the float64 arithmetic of the bounds themselves.
+4. **Output**: tanh is increasing, so the action interval is tanh of the pre-activation
+   interval, widened by 10⁻⁶ for float32's tanh and intersected with [−1, 1] (the car clips
+   actions to U = [−1, 1]²).
+
+All functions are vectorised over N boxes (torch float64, chunked to bound memory).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import numpy as np
+import torch
+
+from ltlcert.errors import ConfigError
+from ltlcert.verify.intervals import icos, isin
+
+__all__ = ["ReluNetwork", "observation_box", "interval_bounds", "crown_bounds",
+           "rounding_margin", "network_output_bounds", "BOUND_METHODS"]
+
+BOUND_METHODS = ("ibp", "crown")
+_U32 = 2.0 ** -23          # see the module docstring, item 3
+_TANH_PAD = 1e-6
+_F32_ULP = 2.0 ** -23      # relative spacing of float32: a cast moves a value by ≤ half of it
+
+
+@dataclass(frozen=True)
+class ReluNetwork:
+    """One member of an actor: z_k = h_{k−1} W_k + b_k, h_k = ReLU(z_k), out = act(z_L).
+
+    Attributes
+    ----------
+    weights : tuple of (in_k, out_k) float64 tensors
+    biases : tuple of (out_k,) float64 tensors
+    out_activation : "tanh" or None
+    """
+
+    weights: tuple[torch.Tensor, ...]
+    biases: tuple[torch.Tensor, ...]
+    out_activation: str | None = "tanh"
+
+    @classmethod
+    def from_batched(cls, mlp, member: int = 0) -> "ReluNetwork":
+        """Member ``member`` of a :class:`~ltlcert.rl.networks.BatchedMLP` (copied to float64)."""
+        if not 0 <= member < mlp.n_members:
+            raise ConfigError(f"member {member} does not exist: the network has "
+                              f"{mlp.n_members} member(s) (0 … {mlp.n_members - 1})")
+        return cls(tuple(w[member].detach().double().clone() for w in mlp.weights),
+                   tuple(b[member, 0].detach().double().clone() for b in mlp.biases),
+                   mlp.out_activation)
+
+    @property
+    def in_dim(self) -> int:
+        return int(self.weights[0].shape[0])
+
+    @property
+    def widths(self) -> list[int]:
+        return [int(w.shape[1]) for w in self.weights]
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The exact (float64) network on inputs (N, in_dim)."""
+        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = x @ w + b
+            if k < len(self.weights) - 1:
+                x = x.relu()
+        return x.tanh() if self.out_activation == "tanh" else x
+
+
+def observation_box(lo: np.ndarray, hi: np.ndarray, fixed: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The observation interval of state boxes.
+
+    Parameters
+    ----------
+    lo, hi : (N, 3) — the boxes [x] × [y] × [θ] (θ need not be wrapped: cos/sin are periodic).
+    fixed : (N, F) — the constant part of the observation (one-hot q, V bits).
+
+    Returns
+    -------
+    (N, 4 + F) lower and upper observation bounds, widened for the float32 cast.
+    """
+    clo, chi = icos(lo[:, 2], hi[:, 2])
+    slo, shi = isin(lo[:, 2], hi[:, 2])
+    olo = np.concatenate([lo[:, :2], clo[:, None], slo[:, None]], axis=1)
+    ohi = np.concatenate([hi[:, :2], chi[:, None], shi[:, None]], axis=1)
+    olo = olo - _F32_ULP * np.abs(olo)
+    ohi = ohi + _F32_ULP * np.abs(ohi)
+    f = np.asarray(fixed, dtype=np.float64)
+    return np.concatenate([olo, f], axis=1), np.concatenate([ohi, f], axis=1)
+
+
+def _linear_interval(w: torch.Tensor, b: torch.Tensor, lo: torch.Tensor, hi: torch.Tensor):
+    mid, rad = (lo + hi) / 2, (hi - lo) / 2
+    c, r = mid @ w + b, rad @ w.abs()
+    return c - r, c + r
+
+
+def interval_bounds(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor
+                    ) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """IBP (Gowal et al. 2018): bounds of every pre-activation z_1 … z_L, each (N, out_k)."""
+    out = []
+    for k, (w, b) in enumerate(zip(net.weights, net.biases)):
+        l, u = _linear_interval(w, b, lo, hi)
+        out.append((l, u))
+        lo, hi = l.clamp(min=0), u.clamp(min=0)
+    return out
+
+
+def _relaxation(l: torch.Tensor, u: torch.Tensor):
+    """CROWN's ReLU relaxation: upper slope/intercept, lower slope (N, n)."""
+    active, inactive = l >= 0, u <= 0
+    unstable = ~active & ~inactive
+    su = torch.where(active, 1.0, torch.where(unstable, u / (u - l).clamp(min=1e-300), 0.0))
+    bu = torch.where(unstable, -su * l, 0.0)
+    sl = torch.where(active, 1.0, torch.where(unstable & (u > -l), 1.0, 0.0))
+    return su, bu, sl
+
+
+def _back_substitute(net: ReluNetwork, k: int, pre: list, lo: torch.Tensor, hi: torch.Tensor):
+    """CROWN bounds of z_k given the bounds ``pre`` of z_0 … z_{k−1} (0-based layers)."""
+    n = lo.shape[0]
+    w, b = net.weights[k], net.biases[k]
+    a_u = w.T.expand(n, -1, -1)
+    a_l = a_u
+    c_u = b.expand(n, -1).clone()
+    c_l = c_u.clone()
+    for j in range(k - 1, -1, -1):
+        su, bu, sl = _relaxation(*pre[j])
+        pos_u, neg_u = a_u.clamp(min=0), a_u.clamp(max=0)
+        pos_l, neg_l = a_l.clamp(min=0), a_l.clamp(max=0)
+        c_u = c_u + (pos_u * bu[:, None, :]).sum(-1)
+        c_l = c_l + (neg_l * bu[:, None, :]).sum(-1)
+        a_u = pos_u * su[:, None, :] + neg_u * sl[:, None, :]
+        a_l = pos_l * sl[:, None, :] + neg_l * su[:, None, :]
+        wj, bj = net.weights[j], net.biases[j]
+        c_u, c_l = c_u + a_u @ bj, c_l + a_l @ bj
+        a_u, a_l = a_u @ wj.T, a_l @ wj.T
+    mid, rad = ((lo + hi) / 2)[:, :, None], ((hi - lo) / 2)[:, :, None]
+    upper = c_u + (a_u @ mid)[..., 0] + (a_u.abs() @ rad)[..., 0]
+    lower = c_l + (a_l @ mid)[..., 0] - (a_l.abs() @ rad)[..., 0]
+    return lower, upper
+
+
+def crown_bounds(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor
+                 ) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """CROWN (Zhang et al. 2018) ∩ IBP bounds of every pre-activation, each (N, out_k)."""
+    ibp = interval_bounds(net, lo, hi)
+    pre = [ibp[0]]      # one linear layer: the interval is exact
+    for k in range(1, len(net.weights)):
+        l, u = _back_substitute(net, k, pre, lo, hi)
+        pre.append((torch.maximum(l, ibp[k][0]), torch.minimum(u, ibp[k][1])))
+    return pre
+
+
+def rounding_margin(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor, pre: list
+                    ) -> torch.Tensor:
+    """E_L (N, out): how far the float32 network's last pre-activation can be from the exact
+    one, for inputs in [lo, hi] (module docstring, item 3)."""
+    mag = torch.maximum(lo.abs(), hi.abs())
+    err = torch.zeros_like(mag)
+    for k, (w, b) in enumerate(zip(net.weights, net.biases)):
+        n = w.shape[0] + 1
+        gamma = n * _U32 / (1 - n * _U32)
+        aw = w.abs()
+        err = err @ aw + gamma * ((mag + err) @ aw + b.abs())
+        mag = pre[k][1].clamp(min=0)
+    return err
+
+
+def _chunk_size(net: ReluNetwork) -> int:
+    widest = max(net.widths + [net.in_dim])
+    return max(1, int(4e6 // (widest * widest)))
+
+
+def network_output_bounds(net: ReluNetwork, lo: np.ndarray, hi: np.ndarray,
+                          method: str = "crown") -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the float32 network's output over input boxes.
+
+    Parameters
+    ----------
+    net : ReluNetwork
+    lo, hi : (N, in_dim) input boxes (already widened for any cast of the inputs).
+    method : "ibp" or "crown".
+
+    Returns
+    -------
+    (N, out) lower and upper bounds; with a tanh output they lie in [−1, 1].
+    """
+    if method not in BOUND_METHODS:
+        raise ConfigError(f"unknown bound method {method!r}; choose one of {BOUND_METHODS}")
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    if lo.ndim != 2 or lo.shape != hi.shape or lo.shape[1] != net.in_dim:
+        raise ConfigError(f"input boxes must be (N, {net.in_dim}), got {lo.shape}/{hi.shape}")
+    if (lo > hi).any():
+        raise ConfigError("an input box has lo > hi")
+    out_lo, out_hi = [], []
+    step = _chunk_size(net)
+    bound = crown_bounds if method == "crown" else interval_bounds
+    with torch.no_grad():
+        for i in range(0, len(lo), step):
+            tl, th = torch.from_numpy(lo[i:i + step]), torch.from_numpy(hi[i:i + step])
+            pre = bound(net, tl, th)
+            err = rounding_margin(net, tl, th, pre)
+            zl, zh = pre[-1][0] - err, pre[-1][1] + err
+            if net.out_activation == "tanh":
+                zl = (zl.tanh() - _TANH_PAD).clamp(min=-1.0)
+                zh = (zh.tanh() + _TANH_PAD).clamp(max=1.0)
+            out_lo.append(zl.numpy())
+            out_hi.append(zh.numpy())
+    if not out_lo:
+        n_out = net.widths[-1]
+        return np.zeros((0, n_out)), np.zeros((0, n_out))
+    return np.concatenate(out_lo), np.concatenate(out_hi)
+
