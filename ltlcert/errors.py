@@ -18,6 +18,7 @@ __all__ = [
     "AutomatonError",
     "EnvError",
     "TrainingError",
+    "SoundnessError",
 ]
 
 
@@ -98,3 +99,8 @@ class EnvError(LtlcertError, ValueError):
 class TrainingError(LtlcertError, RuntimeError):
     """Training cannot go on: a policy produced NaN/inf actions, or a run directory holds a
     checkpoint of a different configuration."""
+
+
+class SoundnessError(LtlcertError, RuntimeError):
+    """A certificate claims a start state from which the controller fails in simulation:
+    a bug in the bounds of ``ltlcert.verify``, never a statistic (``ltlcert certify``)."""

@@ -234,3 +234,71 @@ def network_output_bounds(net: ReluNetwork, lo: np.ndarray, hi: np.ndarray,
         return np.zeros((0, n_out)), np.zeros((0, n_out))
     return np.concatenate(out_lo), np.concatenate(out_hi)
 
+
+
+def _interval_diag(mid: torch.Tensor, rad: torch.Tensor, dmid: torch.Tensor, drad: torch.Tensor):
+    """(M ± R) · diag(m ± r) column-wise, midpoint–radius (Rump 1999)."""
+    return mid * dmid[:, None, :], mid.abs() * drad[:, None, :] + rad * (dmid.abs() + drad)[:, None, :]
+
+
+def jacobian_bounds(net: ReluNetwork, pre: list) -> tuple[torch.Tensor, torch.Tensor]:
+    """Interval of the exact network's (Clarke) Jacobian ∂out/∂in over a box, from the
+    pre-activation bounds ``pre`` of that box: ReLU' ∈ {0}, {1} or [0, 1] (unstable, or
+    within 10⁻⁹ of 0), tanh' = 1 − tanh² over the last pre-activation interval.
+
+    Returns midpoint and radius, each (N, out, in).
+    """
+    zl, zh = pre[-1]
+    if net.out_activation == "tanh":
+        near = torch.where((zl <= 0) & (zh >= 0), 0.0, torch.minimum(zl.abs(), zh.abs()))
+        far = torch.maximum(zl.abs(), zh.abs())
+        dhi, dlo = 1 - near.tanh() ** 2, 1 - far.tanh() ** 2
+        dmid, drad = (dhi + dlo) / 2, (dhi - dlo) / 2
+    else:
+        dmid, drad = torch.ones_like(zl), torch.zeros_like(zl)
+    w = net.weights[-1].T
+    mid, rad = dmid[:, :, None] * w, drad[:, :, None] * w.abs()
+    for k in range(len(net.weights) - 2, -1, -1):
+        l, u = pre[k]
+        active, inactive = l > 1e-9, u < -1e-9
+        m = torch.where(active, 1.0, torch.where(inactive, 0.0, 0.5))
+        r = torch.where(active | inactive, 0.0, 0.5)
+        mid, rad = _interval_diag(mid, rad, m, r)
+        wt = net.weights[k].T
+        mid, rad = mid @ wt, rad @ wt.abs()
+    return mid, rad
+
+
+def network_bounds_with_jacobian(net: ReluNetwork, lo: np.ndarray, hi: np.ndarray,
+                                 method: str = "crown"):
+    """:func:`network_output_bounds` plus the interval Jacobian of the exact network and the
+    largest distance of the float32 output from it.
+
+    Returns
+    -------
+    out_lo, out_hi : (N, out) — as :func:`network_output_bounds`;
+    jac_lo, jac_hi : (N, out, in) — ∂out/∂in of the exact network over each box;
+    err : (N, out) — |float32 output − exact output| ≤ err over each box.
+    """
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    bound = crown_bounds if method == "crown" else interval_bounds
+    res = [[], [], [], [], []]
+    step = max(1, _chunk_size(net) // 4)
+    with torch.no_grad():
+        for i in range(0, len(lo), step):
+            tl, th = torch.from_numpy(lo[i:i + step]), torch.from_numpy(hi[i:i + step])
+            pre = bound(net, tl, th)
+            e = rounding_margin(net, tl, th, pre)
+            zl, zh = pre[-1][0] - e, pre[-1][1] + e
+            if net.out_activation == "tanh":
+                zl = (zl.tanh() - _TANH_PAD).clamp(min=-1.0)
+                zh = (zh.tanh() + _TANH_PAD).clamp(max=1.0)
+                e = e + _TANH_PAD       # tanh is 1-Lipschitz
+            mid, rad = jacobian_bounds(net, pre)
+            for lst, val in zip(res, (zl, zh, mid - rad, mid + rad, e)):
+                lst.append(val.numpy())
+    if not res[0]:
+        n_out, n_in = net.widths[-1], net.in_dim
+        return (np.zeros((0, n_out)),) * 2 + (np.zeros((0, n_out, n_in)),) * 2 + \
+            (np.zeros((0, n_out)),)
+    return tuple(np.concatenate(r) for r in res)
