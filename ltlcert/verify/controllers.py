@@ -69,7 +69,7 @@ class PolicyController:
     method : bound method of :func:`~ltlcert.verify.network_bounds.network_output_bounds`.
     """
 
-    def __init__(self, actor, n_q: int, m: int, member: int = 0, method: str = "crown"):
+    def __init__(self, actor, n_q: int, m: int, member: int = 0, method: str = "crown-ibp"):
         self.net = ReluNetwork.from_batched(actor, member)
         self.actor = actor.sliced(member, member + 1)
         self.n_q, self.m, self.method = int(n_q), int(m), method
@@ -82,7 +82,8 @@ class PolicyController:
 
     def action_bounds(self, lo, hi, q, v):
         olo, ohi = observation_box(lo, hi, _fixed_part(q, v, self.n_q, self.m))
-        return network_output_bounds(self.net, olo, ohi, self.method)
+        point = bool((lo == hi).all())      # IBP is exact on points (up to rounding)
+        return network_output_bounds(self.net, olo, ohi, "ibp" if point else self.method)
 
     def bounds_with_jacobian(self, lo, hi, q, v):
         olo, ohi = observation_box(lo, hi, _fixed_part(q, v, self.n_q, self.m))

@@ -24,7 +24,8 @@ already fixed, so every choice is the adversary's.
      in S or in a certified state. Along any path, u · p grows by ≥ K·δ per transition in
      S, and the transitions start in S's leaves, so at most ⌊(P_S − P(x)) / (K δ)⌋ + 1
      transitions start in S from x, where P(x) is the least u · p over x's leaf and P_S the
-     largest over S's leaves; then the path is in a certified state y. Hence
+     largest over S's leaves (δ is then the least move over S, ≥ the threshold); then the
+     path is in a certified state y. Hence
      d(x) ≤ K·(⌊(P_S − P(x)) / (K δ)⌋ + 1) + max_{exits y} d(y), whatever cycles S has.
      S is found as the candidates minus everything that can reach, inside the candidates,
      an edge to an uncertified non-candidate (one backward breadth-first search).
@@ -118,7 +119,8 @@ def bounded_attractor(ptr: np.ndarray, succ: np.ndarray, fail: np.ndarray,
                 exits = s[src] & ~s[succ]
                 tail = d[succ[exits]].max() if exits.any() else 0.0
                 top = proj_hi[s, u].max()
-                count = np.floor((top - proj_lo[s, u]) / (hold * delta)) + 1
+                least = progress[s, u].min()         # ≥ delta
+                count = np.floor((top - proj_lo[s, u]) / (hold * least)) + 1
                 bound = hold * count + tail
                 bound = np.where(bound > horizon, np.inf, bound)
                 if np.isfinite(bound).any():

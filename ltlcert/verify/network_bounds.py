@@ -15,7 +15,11 @@ actions that contains the action the float32 policy outputs at every state of th
    between pre-activation bounds l < 0 < u is bounded above by u(z − l)/(u − l) and below by
    αz (α = 1 if u > −l, else 0), and the output is back-substituted to a linear function of
    the input whose extremes over the box are exact. CROWN's bounds are intersected with
-   IBP's, so they are never looser. Every layer's bounds come from CROWN in turn.
+   IBP's, so they are never looser. With ``"crown"`` every layer's bounds come from CROWN in
+   turn; ``"crown-ibp"`` (the default of ``ltlcert certify``) back-substitutes only the output
+   layer, over IBP bounds of the hidden layers (Zhang et al. 2020, "Towards stable and
+   efficient training of verifiably robust neural networks"): 10–30× cheaper, since the
+   hidden layers' back-substitution multiplies (N, 64, 64) matrices and the output's (N, 2, 64).
 3. **Float32 rounding** (:func:`rounding_margin`): the float32 network differs from the exact
    one by at most E_L, propagated as E_k = E_{k−1}|W_k| + γ(n_k)((M_{k−1} + E_{k−1})|W_k| +
    |b_k|), with M the magnitude bound of the layer input and γ(n) = n u/(1 − n u) (Higham,
@@ -40,7 +44,7 @@ from ltlcert.verify.intervals import icos, isin
 __all__ = ["ReluNetwork", "observation_box", "interval_bounds", "crown_bounds",
            "rounding_margin", "network_output_bounds", "BOUND_METHODS"]
 
-BOUND_METHODS = ("ibp", "crown")
+BOUND_METHODS = ("ibp", "crown-ibp", "crown")
 _U32 = 2.0 ** -23          # see the module docstring, item 3
 _TANH_PAD = 1e-6
 _F32_ULP = 2.0 ** -23      # relative spacing of float32: a cast moves a value by ≤ half of it
@@ -163,15 +167,31 @@ def _back_substitute(net: ReluNetwork, k: int, pre: list, lo: torch.Tensor, hi: 
     return lower, upper
 
 
-def crown_bounds(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor
-                 ) -> list[tuple[torch.Tensor, torch.Tensor]]:
-    """CROWN (Zhang et al. 2018) ∩ IBP bounds of every pre-activation, each (N, out_k)."""
+def crown_bounds(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor,
+                 hidden: str = "crown") -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """CROWN (Zhang et al. 2018) ∩ IBP bounds of every pre-activation, each (N, out_k).
+
+    ``hidden="ibp"``: only the output layer is back-substituted (CROWN-IBP)."""
     ibp = interval_bounds(net, lo, hi)
     pre = [ibp[0]]      # one linear layer: the interval is exact
+    last = len(net.weights) - 1
     for k in range(1, len(net.weights)):
+        if hidden == "ibp" and k < last:
+            pre.append(ibp[k])
+            continue
         l, u = _back_substitute(net, k, pre, lo, hi)
         pre.append((torch.maximum(l, ibp[k][0]), torch.minimum(u, ibp[k][1])))
     return pre
+
+
+def _bound_fn(method: str):
+    if method not in BOUND_METHODS:
+        raise ConfigError(f"unknown bound method {method!r}; choose one of {BOUND_METHODS}")
+    if method == "ibp":
+        return interval_bounds
+    if method == "crown-ibp":
+        return lambda net, lo, hi: crown_bounds(net, lo, hi, hidden="ibp")
+    return crown_bounds
 
 
 def rounding_margin(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor, pre: list
@@ -202,22 +222,20 @@ def network_output_bounds(net: ReluNetwork, lo: np.ndarray, hi: np.ndarray,
     ----------
     net : ReluNetwork
     lo, hi : (N, in_dim) input boxes (already widened for any cast of the inputs).
-    method : "ibp" or "crown".
+    method : "ibp", "crown-ibp" or "crown".
 
     Returns
     -------
     (N, out) lower and upper bounds; with a tanh output they lie in [−1, 1].
     """
-    if method not in BOUND_METHODS:
-        raise ConfigError(f"unknown bound method {method!r}; choose one of {BOUND_METHODS}")
+    bound = _bound_fn(method)
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     if lo.ndim != 2 or lo.shape != hi.shape or lo.shape[1] != net.in_dim:
         raise ConfigError(f"input boxes must be (N, {net.in_dim}), got {lo.shape}/{hi.shape}")
     if (lo > hi).any():
         raise ConfigError("an input box has lo > hi")
     out_lo, out_hi = [], []
-    step = _chunk_size(net)
-    bound = crown_bounds if method == "crown" else interval_bounds
+    step = _chunk_size(net) if method == "crown" else 8 * _chunk_size(net)
     with torch.no_grad():
         for i in range(0, len(lo), step):
             tl, th = torch.from_numpy(lo[i:i + step]), torch.from_numpy(hi[i:i + step])
@@ -281,9 +299,9 @@ def network_bounds_with_jacobian(net: ReluNetwork, lo: np.ndarray, hi: np.ndarra
     err : (N, out) — |float32 output − exact output| ≤ err over each box.
     """
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
-    bound = crown_bounds if method == "crown" else interval_bounds
+    bound = _bound_fn(method)
     res = [[], [], [], [], []]
-    step = max(1, _chunk_size(net) // 4)
+    step = max(1, _chunk_size(net) // 4) if method == "crown" else 2 * _chunk_size(net)
     with torch.no_grad():
         for i in range(0, len(lo), step):
             tl, th = torch.from_numpy(lo[i:i + step]), torch.from_numpy(hi[i:i + step])

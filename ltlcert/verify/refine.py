@@ -165,7 +165,7 @@ def _refute(controller, task, tables, part: Partition, live: np.ndarray, leaves:
 
 def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24),
                        hold: int = 10, horizon: int = 600, budget: float = 600.0,
-                       refute: bool = True, max_depth: int = 6,
+                       refute: bool = True, max_depth: int = 6, max_rounds: int | None = None,
                        progress: Callable[[dict], None] | None = None) -> Certificate:
     """Certify ``controller`` on ``task``'s car (module docstring).
 
@@ -179,6 +179,8 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
     budget : seconds; refinement rounds start only while time is left.
     refute : simulate leaf centres, so failing leaves are not refined.
     max_depth : no leaf is halved more than this many times.
+    max_rounds : stop after this many refinement rounds (None: the budget decides), so
+        that tests do not depend on the machine's speed.
     progress : called with each round's entry of ``history``.
     """
     t0 = time.perf_counter()
@@ -239,7 +241,10 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
         todo = np.flatnonzero((~cert.certified & ~refuted).any(axis=1) & (depth < max_depth))
         left = budget - (time.perf_counter() - t0)
         lookup = time.perf_counter() - t_round - t_macro
-        n_fit = int((left - 2 * lookup) * rate / (2 * n_live)) if rate else 0
+        if max_rounds is not None:
+            n_fit = len(todo) if len(history) <= max_rounds else 0
+        else:
+            n_fit = int(min((left - 2 * lookup) * rate / (2 * n_live), 1e12)) if rate else 0
         if not len(todo) or n_fit < 1:
             break
         if n_fit < len(todo):   # the largest unknown leaves first

@@ -63,7 +63,7 @@ def _check(net: BatchedMLP, seed: int, n_boxes: int, per_box: int, width: float,
 @settings(max_examples=12)
 @given(seed=st.integers(0, 2**31 - 1), hidden=st.sampled_from([(8,), (16, 16), (32, 16, 8)]),
        scale=st.sampled_from([0.5, 2.0, 5.0]), width=st.sampled_from([0.01, 0.3, 2.0]),
-       method=st.sampled_from(["ibp", "crown"]))
+       method=st.sampled_from(["ibp", "crown-ibp", "crown"]))
 def test_bounds_contain_sampled_outputs(seed, hidden, scale, width, method):
     net = _actor(seed, 8, hidden, scale)
     assert _check(net, seed, 100, 100, width, method) == 10_000   # 12 × 10⁴ ≥ 10⁵ points
@@ -72,7 +72,7 @@ def test_bounds_contain_sampled_outputs(seed, hidden, scale, width, method):
 def test_bounds_contain_outputs_of_the_trained_size():
     """(64, 64) — the default actor — with several V bits: 2·10⁴ more points per method."""
     net = _actor(7, 4 + 4 + 2, (64, 64), 1.5)
-    for method in ("ibp", "crown"):
+    for method in ("ibp", "crown-ibp", "crown"):
         _check(net, 11, 200, 100, 0.2, method, n_q=4, m=2)
 
 

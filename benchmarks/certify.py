@@ -1,0 +1,111 @@
+"""Throughput of ``ltlcert.verify``: boxes per second for the network bounds and successor
+sets, against named peers, and the wall time of certifying one example-1 policy.
+
+* network bounds on the default (64, 64) actor: IBP (Gowal et al. 2018) vs CROWN ∩ IBP
+  (Zhang et al. 2018), vectorised over boxes vs a simple loop calling it box by box;
+* successor boxes (RK4): natural interval extension vs mean-value form (with the network's
+  Jacobian), vectorised vs a per-box loop;
+* ``certify_controller`` on a run directory, if one is given (``--run``).
+
+Usage: ``python benchmarks/certify.py [--boxes 4096] [--run RUN_DIR --budget 600]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from ltlcert.rl.networks import BatchedMLP
+from ltlcert.verify.controllers import PolicyController
+from ltlcert.verify.network_bounds import network_output_bounds, observation_box
+from ltlcert.verify.successors import successor_box
+
+
+def _rate(fn, n: int, repeat: int = 3) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return n / best
+
+
+def _boxes(n: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform([-5, -5, -np.pi], [5, 5, np.pi], (n, 3))
+    half = np.array([0.125, 0.125, np.pi / 24])
+    return c - half, c + half
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--boxes", type=int, default=4096)
+    parser.add_argument("--loop-boxes", type=int, default=128)
+    parser.add_argument("--run", default=None, help="a run directory to certify")
+    parser.add_argument("--grid", default="40x40x24")
+    parser.add_argument("--hold", type=int, default=20)
+    parser.add_argument("--budget", type=float, default=600.0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    n, nl = args.boxes, args.loop_boxes
+    g = torch.Generator().manual_seed(0)
+    actor = BatchedMLP(1, 4 + 3 + 1, 2, (64, 64), "tanh")
+    for w, b in zip(actor.weights, actor.biases):
+        w.copy_(torch.randn(w.shape, generator=g) / w.shape[1] ** 0.5)
+        b.copy_(torch.randn(b.shape, generator=g) * 0.1)
+    ctrl = PolicyController(actor, 3, 1)
+    lo, hi = _boxes(n)
+    q, v = np.zeros(n, dtype=int), np.ones(n, dtype=int)
+    fixed = np.tile([1.0, 0, 0, 1], (n, 1))
+    olo, ohi = observation_box(lo, hi, fixed)
+    rows = [("network bounds, IBP", lambda: network_output_bounds(ctrl.net, olo, ohi, "ibp"), n),
+            ("network bounds, CROWN ∩ IBP",
+             lambda: network_output_bounds(ctrl.net, olo, ohi, "crown"), n),
+            ("network bounds, CROWN, per-box loop",
+             lambda: [network_output_bounds(ctrl.net, olo[i:i + 1], ohi[i:i + 1], "crown")
+                      for i in range(nl)], nl),
+            ("network bounds + Jacobian (CROWN)",
+             lambda: ctrl.bounds_with_jacobian(lo, hi, q, v), n)]
+    alo, ahi = ctrl.action_bounds(lo, hi, q, v)
+    from ltlcert.verify.abstraction import _step
+
+    dyn = {"dt": 0.1, "integrator": "rk4", "bounds": (-5, 5, -5, 5)}
+    rows += [("successor boxes, natural (RK4)", lambda: successor_box(lo, hi, alo, ahi), n),
+             ("successor boxes, natural, per-box loop",
+              lambda: [successor_box(lo[i:i + 1], hi[i:i + 1], alo[i:i + 1], ahi[i:i + 1])
+                       for i in range(nl)], nl),
+             ("closed-loop step, mean-value (bounds + Jacobian + successor)",
+              lambda: _step(ctrl, lo, hi, q, v, **dyn), n)]
+    print("| what | boxes/s |")
+    print("|---|---|")
+    rates = {}
+    for name, fn, count in rows:
+        rates[name] = _rate(fn, count)
+        print(f"| {name} | {rates[name]:,.0f} |")
+    print(f"\nCROWN vs IBP: {rates['network bounds, CROWN ∩ IBP'] / rates['network bounds, IBP']:.2f}× "
+          "the throughput (CROWN is tighter, IBP faster)")
+    print(f"vectorised vs per-box loop: CROWN {rates['network bounds, CROWN ∩ IBP'] / rates['network bounds, CROWN, per-box loop']:.0f}×, "
+          f"successors {rates['successor boxes, natural (RK4)'] / rates['successor boxes, natural, per-box loop']:.0f}×")
+    if args.run:
+        from ltlcert.abstraction.grid import parse_grid
+        from ltlcert.config import build_task, config_from_dict
+        from ltlcert.rl.train import load_agent
+        from ltlcert.verify.refine import certify_controller
+
+        agent, meta = load_agent(args.run)
+        task = build_task(config_from_dict(meta["experiment"]))
+        pc = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc)
+        gr = parse_grid(args.grid)
+        t = time.perf_counter()
+        cert = certify_controller(pc, task, grid=(gr.nx, gr.ny, gr.nt), hold=args.hold,
+                                  horizon=600, budget=args.budget)
+        print(f"\ncertify {args.run} ({args.grid}, hold {args.hold}, budget {args.budget:.0f} s): "
+              f"{time.perf_counter() - t:.0f} s wall, {cert.partition.n_leaves} leaves, "
+              f"{100 * cert.coverage()['certified']:.1f}% of the free workspace certified")
+
+
+if __name__ == "__main__":
+    main()

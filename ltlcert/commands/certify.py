@@ -1,0 +1,109 @@
+"""``ltlcert certify RUN_OR_POLICY``: prove where a trained policy satisfies φ on the car.
+
+Example: ``ltlcert certify runs/example1-uniform-s0 --grid 40x40x24 --hold 20 --budget 600``
+
+Builds the sound closed-loop abstraction of the policy (``ltlcert.verify``), certifies the
+boxes from which every abstract path reaches acceptance within the horizon, refines within
+the budget, then simulates every start of the evaluation sets (the config's n_initial states
+with its evaluation seed, and 1,000 with seed + 1, as ``ltlcert reproduce``) and fails with
+exit status 2 if a certified start does not succeed (a soundness bug).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("certify", help="certify where a trained policy satisfies φ",
+                              description="Sound abstraction of the closed loop (network "
+                                          "bounds, interval successors, fixed points), "
+                                          "refined within a budget; every certified "
+                                          "evaluation start is simulated (JSON + heat maps).")
+    p.add_argument("run", metavar="RUN_OR_POLICY",
+                   help="a run directory of ltlcert train (or what load_agent accepts)")
+    p.add_argument("--grid", default="40x40x24", metavar="NXxNYxNT",
+                   help="base grid of (x, y, θ) boxes (default 40x40x24)")
+    p.add_argument("--hold", type=int, default=20,
+                   help="car steps per abstract transition, the policy re-bounded at each "
+                        "(default 20)")
+    p.add_argument("--budget", type=float, default=600.0,
+                   help="seconds for abstraction and refinement (default 600)")
+    p.add_argument("--horizon", type=int, default=None,
+                   help="steps within which φ must be accepted (default: the config's "
+                        "evaluation horizon)")
+    p.add_argument("--member", type=int, default=0, help="which seed of a batched run")
+    p.add_argument("--method", choices=("crown-ibp", "crown", "ibp"), default="crown-ibp",
+                   help="network bounds: crown-ibp (default; CROWN on the output layer over "
+                        "IBP hidden bounds), crown (every layer), ibp")
+    p.add_argument("--n-tight", type=int, default=1000,
+                   help="size of the second evaluation set (seed + 1; default 1000)")
+    p.add_argument("--out-dir", default=None,
+                   help="where certify.json / certify.png go (default: the run directory)")
+    p.add_argument("--json", action="store_true", help="print the JSON result")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ltlcert.abstraction.grid import parse_grid
+    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.envs import initial_states
+    from ltlcert.outputs import atomic_write_json, output_dir
+    from ltlcert.rl.train import load_agent
+    from ltlcert.verify.certificate import certificate_summary, check_starts, plot_certificate
+    from ltlcert.verify.controllers import PolicyController
+    from ltlcert.verify.refine import certify_controller
+
+    import torch
+
+    # One thread: on a shared machine torch's thread pool spins against other processes
+    # (13× slower measured on 2 busy cores); the work is vectorised over boxes anyway.
+    torch.set_num_threads(1)
+    src = Path(args.run)
+    dest = output_dir(args.out_dir if args.out_dir is not None else
+                      (src if src.is_dir() else src.parent), "--out-dir")
+    g = parse_grid(args.grid)
+    agent, meta = load_agent(src)
+    cfg = config_from_dict(meta["experiment"])
+    task = build_task(cfg)
+    horizon = cfg.evaluation.horizon if args.horizon is None else int(args.horizon)
+    ctrl = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc,
+                            member=args.member, method=args.method)
+    seed = int(cfg.evaluation.seed)
+    sets = {f"eval{cfg.evaluation.n_initial}": initial_states(task.workspace,
+                                                               cfg.evaluation.n_initial, seed),
+            f"eval{args.n_tight}": initial_states(task.workspace, args.n_tight, seed + 1)}
+
+    def progress(entry):
+        if not args.json:
+            print(f"round {entry['round']}: {entry['leaves']} leaves, certified "
+                  f"{100 * entry['certified']:.1f}% of the free workspace (q0), "
+                  f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
+
+    cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
+                              horizon=horizon, budget=args.budget, progress=progress)
+    starts = check_starts(cert, ctrl, task, sets, horizon)
+    res = certificate_summary(cert, starts, {
+        "run": str(src), "member": args.member, "method": args.method,
+        "bounds": {"crown": "CROWN ∩ IBP", "crown-ibp": "CROWN-IBP ∩ IBP",
+                   "ibp": "IBP"}[args.method],
+        "experiment": cfg.name if hasattr(cfg, "name") else None})
+    res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))
+    res["figure"] = str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
+    if args.json:
+        print(json.dumps(res))
+    else:
+        print(f"certified: {100 * res['coverage']['certified']:.1f}% of the free workspace "
+              f"(q0, V full) in {cert.settings['seconds']:.0f} s")
+        for name, row in res["starts"].items():
+            frac = row["certified_of_success"]
+            print(f"{name}: {row['success']}/{row['n']} succeed in simulation, "
+                  f"{row['certified']} certified"
+                  + (f" ({100 * frac:.1f}% of the successes)" if frac is not None else ""))
+        print("json:", res["json"])
+        print("figure:", res["figure"])
+    return 0

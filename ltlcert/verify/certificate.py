@@ -1,0 +1,106 @@
+"""Certifying a controller end to end: the simulation check, JSON and heat maps.
+
+:func:`check_starts` runs the controller from every start of the evaluation sets and raises
+:class:`~ltlcert.errors.SoundnessError` if a start the certificate covers does not succeed —
+that would be a bug in the bounds, never a statistic. :func:`certificate_summary` is the
+JSON-ready result (settings, coverage overall and per heading, the start sets, the refinement
+history, versions and commit); :func:`plot_certificate` draws the heat maps.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ltlcert.errors import SoundnessError
+from ltlcert.verify.controllers import simulate
+from ltlcert.verify.refine import Certificate
+
+__all__ = ["check_starts", "certificate_summary", "plot_certificate"]
+
+
+def check_starts(cert: Certificate, controller, task, sets: dict[str, np.ndarray],
+                 horizon: int) -> dict[str, dict]:
+    """Simulate every start of every set; raise SoundnessError if a certified one fails.
+
+    Returns, per set: ``certified`` (n,) bool, ``success`` (n,) bool and the counts.
+    """
+    out = {}
+    for name, states in sets.items():
+        states = np.asarray(states, dtype=float)
+        covered = cert.covers(states)
+        success = simulate(controller, task, states, horizon)
+        bad = np.flatnonzero(covered & ~success)
+        if len(bad):
+            raise SoundnessError(
+                f"{len(bad)} certified start(s) of the set {name!r} fail in simulation, e.g. "
+                f"start {bad[0]} = {states[bad[0]].tolist()}: the certificate is unsound (a bug "
+                "in ltlcert.verify's bounds or abstraction, not a statistic); please report it")
+        n_ok = int(success.sum())
+        out[name] = {"n": len(states), "success": n_ok, "certified": int(covered.sum()),
+                     "certified_of_success": (int((covered & success).sum()) / n_ok
+                                              if n_ok else None),
+                     "certified_mask": covered, "success_mask": success}
+    return out
+
+
+def certificate_summary(cert: Certificate, starts: dict[str, dict], extra: dict | None = None
+                        ) -> dict:
+    """The JSON-ready result (masks of the start sets left out)."""
+    from ltlcert.outputs import run_metadata
+
+    cov = cert.coverage()
+    return {**(extra or {}), "settings": cert.settings, "coverage": cov,
+            "leaves": cert.partition.n_leaves, "history": cert.history,
+            "starts": {k: {f: v for f, v in row.items() if not f.endswith("_mask")}
+                       for k, row in starts.items()},
+            "metadata": run_metadata()}
+
+
+def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dict, path,
+                     headings=(0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi)) -> Path:
+    """Heat maps of the initial automaton state: one panel per heading (leaves containing
+    it: certified / unknown / failing in simulation at the centre) and one of the largest
+    start set (certified / succeeds only in simulation / fails)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    from ltlcert.outputs import atomic_file
+
+    p, col = cert.partition, cert._column(None)
+    status = np.where(cert.certified[:, col], 2, np.where(cert.refuted[:, col], 0, 1))
+    colours = np.array(["#d62728", "#cccccc", "#2ca02c"])
+    fig, axes = plt.subplots(1, len(headings) + 1, figsize=(4 * (len(headings) + 1), 4.2))
+    xmin, xmax, ymin, ymax = p.bounds
+    for ax, th in zip(axes, headings):
+        t = th if th < np.pi else th - 2 * np.pi
+        sel = np.flatnonzero((p.lo[:, 2] <= t) & (p.hi[:, 2] >= t))
+        rects = [Rectangle((p.lo[i, 0], p.lo[i, 1]), p.hi[i, 0] - p.lo[i, 0],
+                           p.hi[i, 1] - p.lo[i, 1]) for i in sel]
+        ax.add_collection(PatchCollection(rects, facecolor=colours[status[sel]],
+                                          edgecolor="none"))
+        ax.set_title(f"θ = {th / np.pi:+.2f}π")
+    big = max(sets, key=lambda k: len(sets[k]))
+    st, row = np.asarray(sets[big]), starts[big]
+    kind = np.where(row["certified_mask"], 2, np.where(row["success_mask"], 1, 0))
+    axes[-1].scatter(st[:, 0], st[:, 1], s=6, c=colours[kind])
+    axes[-1].set_title(f"{big}: {int(row['certified'])} certified, "
+                       f"{int(row['success'])} succeed")
+    for ax in axes:
+        for name, r in task.workspace.regions.items():
+            ax.add_patch(Rectangle((r.xmin, r.ymin), r.xmax - r.xmin, r.ymax - r.ymin,
+                                   fill=False, lw=1.2, ec="k"))
+            ax.text(r.xmin + 0.05, r.ymax - 0.35, name)
+        ax.set_xlim(xmin, xmax)
+        ax.set_ylim(ymin, ymax)
+        ax.set_aspect("equal")
+    fig.suptitle("certified (green) / unknown (grey) / failing in simulation (red), q₀, V full")
+    fig.tight_layout()
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return Path(path)
