@@ -176,8 +176,8 @@ def _step(controller, lo, hi, q, v, **dyn):
 
 
 def macro_steps(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.ndarray,
-                state: np.ndarray, hold: int, *, dt: float, integrator: str, bounds
-                ) -> MacroSteps:
+                state: np.ndarray, hold: int, *, dt: float, integrator: str, bounds,
+                cell: np.ndarray | None = None, max_span: float = np.inf) -> MacroSteps:
     """The ``hold``-step transitions of N abstract states (module docstring).
 
     Parameters
@@ -187,6 +187,9 @@ def macro_steps(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.ndar
     lo, hi : (N, 3) boxes; state : (N,) product states s (slot s, flag 0).
     hold : K ≥ 1.
     dt, integrator, bounds : the car's dynamics (as the env's).
+    cell, max_span : a transition whose slot boxes, measured in cells of size ``cell`` (3,),
+        span more than ``max_span`` cells in total at some step is given up as failing (it
+        could not be certified; this only saves work).
     """
     n, k = len(lo), tables.n_slots
     cur_lo, cur_hi = np.zeros((n, k, 3)), np.zeros((n, k, 3))
@@ -224,6 +227,9 @@ def macro_steps(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.ndar
             new_valid[ii, tgt] = True
         cur_lo, cur_hi = np.where(new_valid[..., None], new_lo, 0.0), \
             np.where(new_valid[..., None], new_hi, 0.0)
+        if cell is not None:
+            span = np.prod((new_hi - new_lo) / cell + 2, axis=2)
+            fail |= np.where(new_valid, span, 0.0).sum(axis=1) > max_span
         valid = new_valid & ~fail[:, None]
     return MacroSteps(fail, accept_step, cur_lo, cur_hi, valid & ~fail[:, None], progress,
                       int(hold))

@@ -6,8 +6,8 @@ while the budget lasts, halves the leaves that are neither certified nor refuted
 dimension first, :meth:`~ltlcert.verify.partition.Partition.split`) and solves again.
 Transitions of kept leaves are reused; only their successor lists are looked up again.
 
-A leaf is *refuted* in product state s when the controller, simulated from the leaf's
-centre in s for the horizon, fails: then no certificate can hold for the whole leaf, and it is
+A leaf is *refuted* in the initial product state (q₀, V full) when the controller, simulated
+from the leaf's centre for the horizon, fails: then no certificate can hold for the whole leaf, and it is
 not refined further ("failing in simulation" on the heat maps).
 """
 
@@ -149,17 +149,16 @@ def _projections(part: Partition, n_live: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _refute(controller, task, tables, part: Partition, live: np.ndarray, leaves: np.ndarray,
             horizon: int) -> np.ndarray:
-    """(len(leaves), n_live) bool: simulation from the leaf centre fails in state s (only
-    states with V full can be started in the env; the others are never refuted)."""
+    """(len(leaves), n_live) bool: simulated from the leaf centre in (q₀, V full), the
+    controller fails (other product states are not simulated: it would cost a rollout of
+    the horizon per leaf and state, and they never refute)."""
     out = np.zeros((len(leaves), len(live)), dtype=bool)
     if not len(leaves):
         return out
     centre = 0.5 * (part.lo[leaves] + part.hi[leaves])
     centre[:, 2] = np.where(centre[:, 2] >= np.pi, centre[:, 2] - 2 * np.pi, centre[:, 2])
-    full = (1 << task.ldba.n_acc) - 1
-    for j, s in enumerate(live):
-        if tables.v_of[s] == full:
-            out[:, j] = ~simulate(controller, task, centre, horizon, int(tables.q_of[s]))
+    j = int(np.flatnonzero(live == tables.initial)[0])
+    out[:, j] = ~simulate(controller, task, centre, horizon, int(tables.q_of[tables.initial]))
     return out
 
 
@@ -209,7 +208,7 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
         rows = (new[:, None] * 0 + np.arange(n_live)[None]).ravel()
         lv = np.repeat(new, n_live)
         fresh = macro_steps(controller, tables, part.lo[lv], part.hi[lv], live[rows], hold,
-                            **dyn)
+                            cell=part.cell_size, max_span=MAX_SPAN, **dyn)
         ms = MacroSteps.concat([ms, fresh], hold, tables.n_slots)
         if refute:
             refuted = np.concatenate([refuted, _refute(controller, task, tables, part, live,
