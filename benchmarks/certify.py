@@ -62,12 +62,14 @@ def main() -> None:
     fixed = np.tile([1.0, 0, 0, 1], (n, 1))
     olo, ohi = observation_box(lo, hi, fixed)
     rows = [("network bounds, IBP", lambda: network_output_bounds(ctrl.net, olo, ohi, "ibp"), n),
+            ("network bounds, CROWN-IBP ∩ IBP",
+             lambda: network_output_bounds(ctrl.net, olo, ohi, "crown-ibp"), n),
             ("network bounds, CROWN ∩ IBP",
              lambda: network_output_bounds(ctrl.net, olo, ohi, "crown"), n),
-            ("network bounds, CROWN, per-box loop",
-             lambda: [network_output_bounds(ctrl.net, olo[i:i + 1], ohi[i:i + 1], "crown")
+            ("network bounds, CROWN-IBP, per-box loop",
+             lambda: [network_output_bounds(ctrl.net, olo[i:i + 1], ohi[i:i + 1], "crown-ibp")
                       for i in range(nl)], nl),
-            ("network bounds + Jacobian (CROWN)",
+            ("network bounds + Jacobian (CROWN-IBP)",
              lambda: ctrl.bounds_with_jacobian(lo, hi, q, v), n)]
     alo, ahi = ctrl.action_bounds(lo, hi, q, v)
     from ltlcert.verify.abstraction import _step
@@ -85,9 +87,10 @@ def main() -> None:
     for name, fn, count in rows:
         rates[name] = _rate(fn, count)
         print(f"| {name} | {rates[name]:,.0f} |")
-    print(f"\nCROWN vs IBP: {rates['network bounds, CROWN ∩ IBP'] / rates['network bounds, IBP']:.2f}× "
-          "the throughput (CROWN is tighter, IBP faster)")
-    print(f"vectorised vs per-box loop: CROWN {rates['network bounds, CROWN ∩ IBP'] / rates['network bounds, CROWN, per-box loop']:.0f}×, "
+    ibp = rates["network bounds, IBP"]
+    print(f"\nthroughput vs IBP: CROWN-IBP {rates['network bounds, CROWN-IBP ∩ IBP'] / ibp:.2f}×, "
+          f"CROWN {rates['network bounds, CROWN ∩ IBP'] / ibp:.2f}× (tighter, slower)")
+    print(f"vectorised vs per-box loop: CROWN-IBP {rates['network bounds, CROWN-IBP ∩ IBP'] / rates['network bounds, CROWN-IBP, per-box loop']:.0f}×, "
           f"successors {rates['successor boxes, natural (RK4)'] / rates['successor boxes, natural, per-box loop']:.0f}×")
     if args.run:
         from ltlcert.abstraction.grid import parse_grid

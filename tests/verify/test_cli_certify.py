@@ -1,0 +1,40 @@
+"""``ltlcert certify`` on a tiny trained run: JSON and heat map written, errors named."""
+
+import json
+
+import pytest
+
+from ltlcert.cli import main
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("certify") / "run"
+    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "300",
+                 "--seed", "3", "--out", str(run), "--no-progress",
+                 "--set", "ddpg.hidden=[8,8]", "--set", "ddpg.learning_starts=100",
+                 "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=6"]) == 0
+    return run
+
+
+def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
+    capsys.readouterr()
+    code = main(["certify", str(tiny_run), "--grid", "8x8x6", "--hold", "5", "--budget", "0",
+                 "--horizon", "30", "--n-tight", "20", "--json", "--out-dir", str(tmp_path)])
+    assert code == 0
+    res = json.loads(capsys.readouterr().out)
+    assert set(res["starts"]) == {"eval6", "eval20"}
+    assert res["settings"]["grid"] == [8, 8, 6] and res["settings"]["hold"] == 5
+    assert len(res["coverage"]["per_heading"]) == 6
+    assert res["metadata"]["versions"]["torch"]
+    assert (tmp_path / "certify.json").exists() and (tmp_path / "certify.png").exists()
+
+
+def test_bad_grid_is_named(tiny_run, tmp_path, capsys):
+    assert main(["certify", str(tiny_run), "--grid", "8x8", "--out-dir", str(tmp_path)]) == 2
+    assert "NXxNYxNT" in capsys.readouterr().err
+
+
+def test_missing_run_is_named(tmp_path, capsys):
+    assert main(["certify", str(tmp_path / "nope"), "--out-dir", str(tmp_path)]) == 2
+    assert "nope" in capsys.readouterr().err
