@@ -38,3 +38,21 @@ def test_bad_grid_is_named(tiny_run, tmp_path, capsys):
 def test_missing_run_is_named(tmp_path, capsys):
     assert main(["certify", str(tmp_path / "nope"), "--out-dir", str(tmp_path)]) == 2
     assert "nope" in capsys.readouterr().err
+
+
+def test_policy_simulation_is_the_evaluation(tiny_run):
+    """The check simulates exactly what ``ltlcert evaluate`` runs (no ε-edges here)."""
+    import numpy as np
+
+    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.envs import initial_states
+    from ltlcert.rl.evaluate import evaluate
+    from ltlcert.rl.train import load_agent
+    from ltlcert.verify.controllers import PolicyController, simulate
+
+    agent, meta = load_agent(tiny_run)
+    task = build_task(config_from_dict(meta["experiment"]))
+    states = initial_states(task.workspace, 40, 9)
+    pc = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc)
+    ev = evaluate(agent, task, states=states, horizon=60).success[0]
+    assert np.array_equal(simulate(pc, task, states, 60), ev)
