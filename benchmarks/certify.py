@@ -90,8 +90,9 @@ def main() -> None:
     ibp = rates["network bounds, IBP"]
     print(f"\nthroughput vs IBP: CROWN-IBP {rates['network bounds, CROWN-IBP ∩ IBP'] / ibp:.2f}×, "
           f"CROWN {rates['network bounds, CROWN ∩ IBP'] / ibp:.2f}× (tighter, slower)")
-    print(f"vectorised vs per-box loop: CROWN-IBP {rates['network bounds, CROWN-IBP ∩ IBP'] / rates['network bounds, CROWN-IBP, per-box loop']:.0f}×, "
-          f"successors {rates['successor boxes, natural (RK4)'] / rates['successor boxes, natural, per-box loop']:.0f}×")
+    net_loop = rates["network bounds, CROWN-IBP ∩ IBP"] / rates["network bounds, CROWN-IBP, per-box loop"]
+    succ_loop = rates["successor boxes, natural (RK4)"] / rates["successor boxes, natural, per-box loop"]
+    print(f"vectorised vs per-box loop: CROWN-IBP {net_loop:.0f}×, successors {succ_loop:.0f}×")
     if args.run:
         from ltlcert.abstraction.grid import parse_grid
         from ltlcert.config import build_task, config_from_dict

@@ -14,6 +14,9 @@ One module per job, importing only from below (envs, automata, rl):
 * :mod:`~ltlcert.verify.abstraction` — boxes × automaton states → nondeterministic multi-step
   transitions (the policy re-bounded at every step);
 * :mod:`~ltlcert.verify.fixpoint` — bounded attractor (co-safety) and nested Büchi fixed point;
-* :mod:`~ltlcert.verify.certificate` — refinement within a budget, the simulation check,
-  JSON and heat maps.
+* :mod:`~ltlcert.verify.refine` — the certification loop: abstraction, fixed point,
+  refinement within a budget (:func:`~ltlcert.verify.refine.certify_controller`);
+* :mod:`~ltlcert.verify.certificate` — the simulation check, JSON and heat maps.
+
+The method and its soundness arguments: ``docs/certified_controllers.md``.
 """

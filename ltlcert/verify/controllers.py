@@ -27,6 +27,7 @@ from typing import Mapping, Protocol
 import numpy as np
 import torch
 
+from ltlcert.errors import ConfigError
 from ltlcert.verify.intervals import icos, imul, isin
 from ltlcert.verify.network_bounds import (ReluNetwork, network_bounds_with_jacobian,
                                            network_output_bounds, observation_box)
@@ -75,7 +76,6 @@ class PolicyController:
         self.n_q, self.m, self.method = int(n_q), int(m), method
         expected = 4 + self.n_q + self.m
         if self.net.in_dim != expected:
-            from ltlcert.errors import ConfigError
             raise ConfigError(f"the actor takes {self.net.in_dim} inputs but the task's "
                               f"observation has {expected} (4 + {n_q} automaton states + "
                               f"{m} V bits): policy and config do not match")
@@ -157,8 +157,8 @@ class PursuitController:
             s_lo, s_hi = imul(a1 - b2, b1 - a2, inv_lo, inv_hi)
             c_lo, c_hi = imul(a3 + a4, b3 + b4, inv_lo, inv_hi)
         # |sin ε|, |cos ε| ≤ 1; inf·0 (target inside the box) gives NaN: anything goes.
-        s_lo, c_lo = np.nan_to_num(np.maximum(s_lo, -1), nan=-1), np.nan_to_num(np.maximum(c_lo, -1), nan=-1)
-        s_hi, c_hi = np.nan_to_num(np.minimum(s_hi, 1), nan=1), np.nan_to_num(np.minimum(c_hi, 1), nan=1)
+        s_lo, c_lo = (np.nan_to_num(np.maximum(x, -1), nan=-1) for x in (s_lo, c_lo))
+        s_hi, c_hi = (np.nan_to_num(np.minimum(x, 1), nan=1) for x in (s_hi, c_hi))
         return self._law(s_lo, s_hi, c_lo, c_hi, has)
 
     def actions(self, obs, states, q, v):

@@ -228,35 +228,46 @@ def network_output_bounds(net: ReluNetwork, lo: np.ndarray, hi: np.ndarray,
     -------
     (N, out) lower and upper bounds; with a tanh output they lie in [−1, 1].
     """
+    return _bounds(net, lo, hi, method, jacobian=False)
+
+
+def _bounds(net: ReluNetwork, lo, hi, method: str, jacobian: bool) -> tuple[np.ndarray, ...]:
+    """The chunked loop behind both public bound functions (shapes as documented there)."""
     bound = _bound_fn(method)
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     if lo.ndim != 2 or lo.shape != hi.shape or lo.shape[1] != net.in_dim:
         raise ConfigError(f"input boxes must be (N, {net.in_dim}), got {lo.shape}/{hi.shape}")
     if (lo > hi).any():
         raise ConfigError("an input box has lo > hi")
-    out_lo, out_hi = [], []
-    step = _chunk_size(net) if method == "crown" else 8 * _chunk_size(net)
+    n_out = net.widths[-1]
+    res: list[list[np.ndarray]] = [[np.zeros((0, n_out))], [np.zeros((0, n_out))]]
+    if jacobian:
+        res += [[np.zeros((0, n_out, net.in_dim))], [np.zeros((0, n_out, net.in_dim))],
+                [np.zeros((0, n_out))]]
+    step = _chunk_size(net) * (1 if method == "crown" else 4)
     with torch.no_grad():
         for i in range(0, len(lo), step):
             tl, th = torch.from_numpy(lo[i:i + step]), torch.from_numpy(hi[i:i + step])
             pre = bound(net, tl, th)
-            err = rounding_margin(net, tl, th, pre)
-            zl, zh = pre[-1][0] - err, pre[-1][1] + err
+            e = rounding_margin(net, tl, th, pre)
+            zl, zh = pre[-1][0] - e, pre[-1][1] + e
             if net.out_activation == "tanh":
                 zl = (zl.tanh() - _TANH_PAD).clamp(min=-1.0)
                 zh = (zh.tanh() + _TANH_PAD).clamp(max=1.0)
-            out_lo.append(zl.numpy())
-            out_hi.append(zh.numpy())
-    if not out_lo:
-        n_out = net.widths[-1]
-        return np.zeros((0, n_out)), np.zeros((0, n_out))
-    return np.concatenate(out_lo), np.concatenate(out_hi)
-
+                e = e + _TANH_PAD       # tanh is 1-Lipschitz
+            vals = [zl, zh]
+            if jacobian:
+                mid, rad = jacobian_bounds(net, pre)
+                vals += [mid - rad, mid + rad, e]
+            for lst, val in zip(res, vals):
+                lst.append(val.numpy())
+    return tuple(np.concatenate(r) for r in res)
 
 
 def _interval_diag(mid: torch.Tensor, rad: torch.Tensor, dmid: torch.Tensor, drad: torch.Tensor):
     """(M ± R) · diag(m ± r) column-wise, midpoint–radius (Rump 1999)."""
-    return mid * dmid[:, None, :], mid.abs() * drad[:, None, :] + rad * (dmid.abs() + drad)[:, None, :]
+    rad = mid.abs() * drad[:, None, :] + rad * (dmid.abs() + drad)[:, None, :]
+    return mid * dmid[:, None, :], rad
 
 
 def jacobian_bounds(net: ReluNetwork, pre: list) -> tuple[torch.Tensor, torch.Tensor]:
@@ -298,25 +309,4 @@ def network_bounds_with_jacobian(net: ReluNetwork, lo: np.ndarray, hi: np.ndarra
     jac_lo, jac_hi : (N, out, in) — ∂out/∂in of the exact network over each box;
     err : (N, out) — |float32 output − exact output| ≤ err over each box.
     """
-    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
-    bound = _bound_fn(method)
-    res = [[], [], [], [], []]
-    step = max(1, _chunk_size(net) // 4) if method == "crown" else 2 * _chunk_size(net)
-    with torch.no_grad():
-        for i in range(0, len(lo), step):
-            tl, th = torch.from_numpy(lo[i:i + step]), torch.from_numpy(hi[i:i + step])
-            pre = bound(net, tl, th)
-            e = rounding_margin(net, tl, th, pre)
-            zl, zh = pre[-1][0] - e, pre[-1][1] + e
-            if net.out_activation == "tanh":
-                zl = (zl.tanh() - _TANH_PAD).clamp(min=-1.0)
-                zh = (zh.tanh() + _TANH_PAD).clamp(max=1.0)
-                e = e + _TANH_PAD       # tanh is 1-Lipschitz
-            mid, rad = jacobian_bounds(net, pre)
-            for lst, val in zip(res, (zl, zh, mid - rad, mid + rad, e)):
-                lst.append(val.numpy())
-    if not res[0]:
-        n_out, n_in = net.widths[-1], net.in_dim
-        return (np.zeros((0, n_out)),) * 2 + (np.zeros((0, n_out, n_in)),) * 2 + \
-            (np.zeros((0, n_out)),)
-    return tuple(np.concatenate(r) for r in res)
+    return _bounds(net, lo, hi, method, jacobian=True)

@@ -6,9 +6,9 @@ while the budget lasts, halves the leaves that are neither certified nor refuted
 dimension first, :meth:`~ltlcert.verify.partition.Partition.split`) and solves again.
 Transitions of kept leaves are reused; only their successor lists are looked up again.
 
-A leaf is *refuted* in the initial product state (q₀, V full) when the controller, simulated
-from the leaf's centre for the horizon, fails: then no certificate can hold for the whole leaf, and it is
-not refined further ("failing in simulation" on the heat maps).
+A leaf is *refuted* in the initial product state (q₀, V full) when the controller,
+simulated from the leaf's centre for the horizon, fails: then no certificate can hold for the
+whole leaf, and it is not refined further ("failing in simulation" on the heat maps).
 """
 
 from __future__ import annotations
@@ -205,7 +205,7 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
     rate = None
     while True:
         t_round = time.perf_counter()
-        rows = (new[:, None] * 0 + np.arange(n_live)[None]).ravel()
+        rows = np.tile(np.arange(n_live), len(new))      # leaf-major: x = leaf · n_live + j
         lv = np.repeat(new, n_live)
         fresh = macro_steps(controller, tables, part.lo[lv], part.hi[lv], live[rows], hold,
                             cell=part.cell_size, max_span=MAX_SPAN, **dyn)

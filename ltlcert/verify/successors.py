@@ -20,6 +20,10 @@ each of the three integrators of the env:
   (:data:`EXACT_CANCELLATION`).
 * Everything is padded by :data:`~ltlcert.verify.intervals.PAD` for float64 rounding.
 
+:func:`successor_box_mean_value` encloses the *closed loop* s ↦ f(s, π(s)) in mean-value
+form with the controller's interval Jacobian (:func:`step_jacobians` gives the car's), and
+intersects it with the natural enclosure: it is the one that sees feedback shrink a box.
+
 θ is returned **unwrapped** (an interval of width < 2π that may leave [−π, π)): the wrap is a
 2π shift, the observation and the dynamics are 2π-periodic in θ, and the partition maps the
 interval to its cells modulo 2π (:mod:`ltlcert.verify.partition`). Within a multi-step
