@@ -53,7 +53,9 @@ def certificate_summary(cert: Certificate, starts: dict[str, dict], extra: dict 
     cov = cert.coverage()
     return {**(extra or {}), "settings": cert.settings, "coverage": cov,
             "leaves": cert.partition.n_leaves, "history": cert.history,
-            "starts": {k: {f: v for f, v in row.items() if not f.endswith("_mask")}
+            "starts": {k: {**{f: v for f, v in row.items() if not f.endswith("_mask")},
+                           "certified_indices": np.flatnonzero(row["certified_mask"]).tolist(),
+                           "failing_indices": np.flatnonzero(~row["success_mask"]).tolist()}
                        for k, row in starts.items()},
             "metadata": run_metadata()}
 

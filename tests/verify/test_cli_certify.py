@@ -24,6 +24,9 @@ def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
     assert code == 0
     res = json.loads(capsys.readouterr().out)
     assert set(res["starts"]) == {"eval6", "eval20"}
+    row = res["starts"]["eval20"]
+    assert len(row["certified_indices"]) == row["certified"]
+    assert len(row["failing_indices"]) == row["n"] - row["success"]
     assert res["settings"]["grid"] == [8, 8, 6] and res["settings"]["hold"] == 5
     assert len(res["coverage"]["per_heading"]) == 6
     assert res["metadata"]["versions"]["torch"]
