@@ -139,6 +139,12 @@ class PursuitController:
                 np.stack([v, np.where(has, phi_hi, 0.0)], 1))
 
     def action_bounds(self, lo, hi, q, v):
+        return self.bounds_with_jacobian(lo, hi, q, v)[:2]
+
+    def bounds_with_jacobian(self, lo, hi, q, v):
+        """Bounds, and the Jacobian: φ is Lipschitz in (sin ε, cos ε) away from the target,
+        dφ/dε = k cos ε + k_back sin ε [cos ε < 0] (times [0, 1] where the clip may act),
+        ∂ε/∂(x, y, θ) = (e_y, −e_x)/|e|², −1."""
         gx, gy, has = self._goal(q)
         exl, exh = gx - hi[:, 0], gx - lo[:, 0]
         eyl, eyh = gy - hi[:, 1], gy - lo[:, 1]
@@ -159,7 +165,31 @@ class PursuitController:
         # |sin ε|, |cos ε| ≤ 1; inf·0 (target inside the box) gives NaN: anything goes.
         s_lo, c_lo = (np.nan_to_num(np.maximum(x, -1), nan=-1) for x in (s_lo, c_lo))
         s_hi, c_hi = (np.nan_to_num(np.minimum(x, 1), nan=1) for x in (s_hi, c_hi))
-        return self._law(s_lo, s_hi, c_lo, c_hi, has)
+        alo, ahi = self._law(s_lo, s_hi, c_lo, c_hi, has)
+        back_lo = np.where(c_hi < 0, self.k_back * s_lo,
+                           np.where(c_lo >= 0, 0.0, np.minimum(0.0, self.k_back * s_lo)))
+        back_hi = np.where(c_hi < 0, self.k_back * s_hi,
+                           np.where(c_lo >= 0, 0.0, np.maximum(0.0, self.k_back * s_hi)))
+        d_lo, d_hi = self.k * c_lo + back_lo, self.k * c_hi + back_hi
+        raw_lo = self.k * s_lo + self.k_back * np.maximum(-c_hi, 0)
+        raw_hi = self.k * s_hi + self.k_back * np.maximum(-c_lo, 0)
+        clipped = (raw_hi > 1) | (raw_lo < -1)
+        d_lo, d_hi = np.where(clipped, np.minimum(d_lo, 0), d_lo), \
+            np.where(clipped, np.maximum(d_hi, 0), d_hi)
+        flat = (raw_lo > 1) | (raw_hi < -1)
+        d_lo, d_hi = np.where(flat, 0.0, d_lo), np.where(flat, 0.0, d_hi)
+        inv2 = inv_lo ** 2, np.minimum(inv_hi, 1e6) ** 2
+        ex_lo, ex_hi = imul(eyl, eyh, *inv2)               # ∂ε/∂x = e_y / |e|²
+        ey_lo, ey_hi = imul(-exh, -exl, *inv2)             # ∂ε/∂y = −e_x / |e|²
+        n = len(lo)
+        jlo, jhi = np.zeros((n, 2, 3)), np.zeros((n, 2, 3))
+        jlo[:, 1, 0], jhi[:, 1, 0] = imul(d_lo, d_hi, ex_lo, ex_hi)
+        jlo[:, 1, 1], jhi[:, 1, 1] = imul(d_lo, d_hi, ey_lo, ey_hi)
+        jlo[:, 1, 2], jhi[:, 1, 2] = -d_hi, -d_lo
+        inside = ~np.isfinite(inv_hi)                      # target in the box: not Lipschitz
+        jlo[inside], jhi[inside] = -1e9, 1e9
+        jlo[~has], jhi[~has] = 0.0, 0.0
+        return alo, ahi, jlo, jhi, np.full((n, 2), 1e-12)
 
     def actions(self, obs, states, q, v):
         gx, gy, has = self._goal(q)
