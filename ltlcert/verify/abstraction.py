@@ -11,9 +11,11 @@ reachable in K car steps, one box per automaton state ("slot"):
 
 1. slot s starts with the box B;
 2. at each step, for every occupied slot (q, V) with box R: the controller's actions over R
-   (at this q and V) are bounded, R's successor box R' over those actions is computed
-   (:mod:`~ltlcert.verify.successors`), and for every letter σ that R can carry
-   (:func:`box_letters`) R' is merged (interval hull) into the slot δ((q, V), σ);
+   (at this q and V) are bounded and, for every letter σ that R can carry
+   (:func:`box_letters`), the successor box of the part of R labelled σ
+   (:func:`letter_box`; :mod:`~ltlcert.verify.successors`) is merged (interval hull) into
+   the slot δ((q, V), σ) — so a box straddling a region's edge sends only its outside part
+   on in the old automaton state;
 3. a slot whose q is a trap makes the transition *fail*; in co-safety mode a slot whose q is
    an accepting sink (every letter loops there and the loop is in every F_i) is *accepted*
    and dropped (success is then certain: every later step takes an accepting edge);
@@ -38,7 +40,8 @@ import numpy as np
 from ltlcert.errors import ConfigError
 from ltlcert.verify.successors import successor_box, successor_box_mean_value
 
-__all__ = ["AutomatonTables", "box_letters", "MacroSteps", "macro_steps", "DIRECTIONS"]
+__all__ = ["AutomatonTables", "box_letters", "letter_box", "MacroSteps", "macro_steps",
+           "DIRECTIONS"]
 
 #: Unit directions u (D, 2) along which each transition's least move per car step, u · Δp, is
 #: bounded (``MacroSteps.progress``): the progress measure of
@@ -124,6 +127,31 @@ def box_letters(tables: AutomatonTables, lo: np.ndarray, hi: np.ndarray) -> np.n
     return ok & tables.letters[None]
 
 
+def letter_box(tables: AutomatonTables, lo: np.ndarray, hi: np.ndarray, sigma: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """A box containing every state of [lo, hi] (N, 3) whose label is σ: the box cut to
+    the regions of σ, then, for each region not in σ that spans the box across x (or y), cut
+    to the side of it that the box reaches beyond (closed regions: a state carrying σ is
+    strictly outside them). Boxes that σ cannot label are returned unchanged (they are only
+    passed for letters ``box_letters`` allows)."""
+    lo, hi = lo.copy(), hi.copy()
+    for r in range(len(tables.region_lo)):
+        rl, rh = tables.region_lo[r], tables.region_hi[r]
+        if sigma >> r & 1:
+            lo[:, :2], hi[:, :2] = np.maximum(lo[:, :2], rl), np.minimum(hi[:, :2], rh)
+            continue
+        for d in (0, 1):
+            o = 1 - d
+            spans = (rl[o] <= lo[:, o]) & (rh[o] >= hi[:, o])   # r covers the box along o
+            left = spans & (rl[d] <= lo[:, d]) & (rh[d] < hi[:, d])
+            right = spans & (rh[d] >= hi[:, d]) & (rl[d] > lo[:, d])
+            lo[:, d] = np.where(left, np.maximum(lo[:, d], rh[d]), lo[:, d])
+            hi[:, d] = np.where(right, np.minimum(hi[:, d], rl[d]), hi[:, d])
+    bad = (lo[:, :2] > hi[:, :2]).any(axis=1)      # σ impossible: keep a degenerate box
+    hi[bad, :2] = lo[bad, :2] = np.minimum(lo[bad, :2], hi[bad, :2])
+    return lo, hi
+
+
 @dataclass
 class MacroSteps:
     """Transitions of N abstract states (box, state).
@@ -206,24 +234,29 @@ def macro_steps(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.ndar
             break
         blo, bhi = cur_lo[i, sl], cur_hi[i, sl]
         s = tables.state_of_slot(sl)
-        plo, phi, mlo, mhi = _step(controller, blo, bhi, tables.q_of[s], tables.v_of[s],
-                                   dt=dt, integrator=integrator, bounds=bounds)
-        # least u · move over the box: per component, the smaller of u_c·lo and u_c·hi
-        least = (np.minimum(mlo[:, None, :] * DIRECTIONS[None], mhi[:, None, :] * DIRECTIONS[None])
-                 ).sum(axis=2)
-        np.minimum.at(progress, i, least)
         can = box_letters(tables, blo, bhi)
         new_lo, new_hi = np.full((n, k, 3), np.inf), np.full((n, k, 3), -np.inf)
         new_valid = np.zeros((n, k), dtype=bool)
         for sigma in np.flatnonzero(tables.letters):
-            sel = can[:, sigma]
+            sel = np.flatnonzero(can[:, sigma])
             tgt, ii = tables.next_slot[sl[sel], sigma], i[sel]
             fail[ii[tables.trap[tgt]]] = True
             accept_step[ii[tables.sink[tgt]]] = j + 1
             keep = ~tables.trap[tgt] & ~tables.sink[tgt]
-            ii, tgt = ii[keep], tgt[keep]
-            np.minimum.at(new_lo, (ii, tgt), plo[sel][keep])
-            np.maximum.at(new_hi, (ii, tgt), phi[sel][keep])
+            sel, ii, tgt = sel[keep], ii[keep], tgt[keep]
+            if not len(sel):
+                continue
+            # only the states of the box that carry σ take this branch
+            rlo, rhi = letter_box(tables, blo[sel], bhi[sel], int(sigma))
+            plo, phi, mlo, mhi = _step(controller, rlo, rhi, tables.q_of[s[sel]],
+                                       tables.v_of[s[sel]], dt=dt, integrator=integrator,
+                                       bounds=bounds)
+            # least u · move over the box: per component, the smaller of u_c·lo and u_c·hi
+            least = np.minimum(mlo[:, None, :] * DIRECTIONS[None],
+                               mhi[:, None, :] * DIRECTIONS[None]).sum(axis=2)
+            np.minimum.at(progress, ii, least)
+            np.minimum.at(new_lo, (ii, tgt), plo)
+            np.maximum.at(new_hi, (ii, tgt), phi)
             new_valid[ii, tgt] = True
         cur_lo, cur_hi = np.where(new_valid[..., None], new_lo, 0.0), \
             np.where(new_valid[..., None], new_hi, 0.0)

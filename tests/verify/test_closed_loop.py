@@ -83,3 +83,25 @@ def test_mean_value_form_is_tighter_than_natural_under_feedback():
     nat = _step(Natural(), lo, hi, np.array([0]), np.array([1]), dt=0.1, integrator="rk4",
                 bounds=(-5, 5, -5, 5))
     assert (mv[1] - mv[0])[0, 2] < 0.4 < (nat[1] - nat[0])[0, 2]
+
+
+def test_letter_box_contains_every_state_with_that_label():
+    from ltlcert.envs.task import make_task
+    from ltlcert.envs.workspace import Workspace
+    from ltlcert.verify.abstraction import AutomatonTables, box_letters, letter_box
+
+    ws = Workspace((-5, 5, -5, 5), {"a": (-3.5, -2, -3.5, -2), "b": (-2.5, 3.5, 2, 3.5)})
+    task = make_task("F(a & F b)", ws)
+    tab = AutomatonTables.from_task(task)
+    rng = np.random.default_rng(3)
+    c = rng.uniform(-4.5, 4.5, (3000, 3))
+    lo, hi = c - rng.uniform(0, 1.5, (3000, 3)), c + rng.uniform(0, 1.5, (3000, 3))
+    can = box_letters(tab, lo, hi)
+    pts = lo[:, None] + rng.uniform(size=(3000, 60, 3)) * (hi - lo)[:, None]
+    lab = ws.letters(pts.reshape(-1, 3)[:, :2], task.ldba.aps).reshape(3000, 60)
+    for sigma in range(4):
+        rlo, rhi = letter_box(tab, lo, hi, sigma)
+        has = lab == sigma
+        assert can[has.any(axis=1), sigma].all()          # every carried letter is allowed
+        inside = ((pts >= rlo[:, None]) & (pts <= rhi[:, None])).all(axis=2)
+        assert inside[has].all()
