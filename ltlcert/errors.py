@@ -20,6 +20,7 @@ __all__ = [
     "TrainingError",
     "ArchiveMismatchError",
     "DirectoryLockedError",
+    "SoundnessError",
 ]
 
 
@@ -119,3 +120,8 @@ class DirectoryLockedError(LtlcertError):
 
     def __reduce__(self):
         return type(self), (str(self), self.path, self.pid)
+
+
+class SoundnessError(LtlcertError, RuntimeError):
+    """A certificate claims a start state from which the controller fails in simulation:
+    a bug in the bounds of ``ltlcert.verify``, never a statistic (``ltlcert certify``)."""

@@ -1,0 +1,61 @@
+"""``ltlcert certify`` on a tiny trained run: JSON and heat map written, errors named."""
+
+import json
+
+import pytest
+
+from ltlcert.cli import main
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("certify") / "run"
+    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "300",
+                 "--seed", "3", "--out", str(run), "--no-progress",
+                 "--set", "ddpg.hidden=[8,8]", "--set", "ddpg.learning_starts=100",
+                 "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=6"]) == 0
+    return run
+
+
+def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
+    capsys.readouterr()
+    code = main(["certify", str(tiny_run), "--grid", "8x8x6", "--hold", "5", "--budget", "0",
+                 "--horizon", "30", "--n-tight", "20", "--json", "--out-dir", str(tmp_path)])
+    assert code == 0
+    res = json.loads(capsys.readouterr().out)
+    assert set(res["starts"]) == {"eval6", "eval20"}
+    row = res["starts"]["eval20"]
+    assert len(row["certified_indices"]) == row["certified"]
+    assert len(row["failing_indices"]) == row["n"] - row["success"]
+    assert res["settings"]["grid"] == [8, 8, 6] and res["settings"]["hold"] == 5
+    assert len(res["coverage"]["per_heading"]) == 6
+    assert res["metadata"]["versions"]["torch"]
+    assert (tmp_path / "certify.json").exists() and (tmp_path / "certify.png").exists()
+
+
+def test_bad_grid_is_named(tiny_run, tmp_path, capsys):
+    assert main(["certify", str(tiny_run), "--grid", "8x8", "--out-dir", str(tmp_path)]) == 2
+    assert "NXxNYxNT" in capsys.readouterr().err
+
+
+def test_missing_run_is_named(tmp_path, capsys):
+    assert main(["certify", str(tmp_path / "nope"), "--out-dir", str(tmp_path)]) == 2
+    assert "nope" in capsys.readouterr().err
+
+
+def test_policy_simulation_is_the_evaluation(tiny_run):
+    """The check simulates exactly what ``ltlcert evaluate`` runs (no ε-edges here)."""
+    import numpy as np
+
+    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.envs import initial_states
+    from ltlcert.rl.evaluate import evaluate
+    from ltlcert.rl.train import load_agent
+    from ltlcert.verify.controllers import PolicyController, simulate
+
+    agent, meta = load_agent(tiny_run)
+    task = build_task(config_from_dict(meta["experiment"]))
+    states = initial_states(task.workspace, 40, 9)
+    pc = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc)
+    ev = evaluate(agent, task, states=states, horizon=60).success[0]
+    assert np.array_equal(simulate(pc, task, states, 60), ev)
