@@ -290,8 +290,9 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
                 todo.remove(j)
                 budget -= 1
                 started[j.id] = time.perf_counter()
+                # Logged before the submit: the inline backend runs the job inside it.
+                log(f"start  {j.id}  ({eta.line(todo, [*running.values(), j], started)})")
                 running[be.submit(j.id, j.kind, dict(j.params), j.key, str(work))] = j
-                log(f"start  {j.id}  ({eta.line(todo, running.values(), started)})")
             if not running:
                 break
             for h in be.wait(list(running)):
