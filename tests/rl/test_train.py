@@ -158,6 +158,7 @@ def test_ctrl_c_stops_between_steps_and_resumes_exactly(tmp_path):
     import signal
 
     cfg = _cfg(checkpoint_every=0)
+    before = signal.getsignal(signal.SIGINT)   # SIG_IGN under `cmd &` in a script, else default
     full = train(cfg, "uniform", 160, 0, tmp_path / "full")
 
     def interrupt(t):
@@ -170,7 +171,7 @@ def test_ctrl_c_stops_between_steps_and_resumes_exactly(tmp_path):
     assert state["loop"]["t"] == 90
     resumed = train(cfg, "uniform", 160, 0, tmp_path / "cut")
     assert torch.equal(_params(full.agent), _params(resumed.agent))
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before            # the handler is restored
 
 
 def test_no_resume_removes_the_old_checkpoint_before_rewriting_config(tmp_path):
