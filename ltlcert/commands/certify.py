@@ -1,12 +1,15 @@
 """``ltlcert certify RUN_OR_POLICY``: prove where a trained policy satisfies φ on the car.
 
-Example: ``ltlcert certify runs/example1-uniform-s0 --grid 40x40x24 --hold 20 --budget 600``
+Example: ``ltlcert certify runs/example1-uniform-s0 --budget 600``
 
-Builds the sound closed-loop abstraction of the policy (``ltlcert.verify``), certifies the
-boxes from which every abstract path reaches acceptance within the horizon, refines within
-the budget, then simulates every start of the evaluation sets (the config's n_initial states
-with its evaluation seed, and 1,000 with seed + 1, as ``ltlcert reproduce``) and fails with
-exit status 2 if a certified start does not succeed (a soundness bug).
+Two engines (``ltlcert.verify``): *tubes* (default for co-safety formulas) follows the
+reachable set of small boxes around the evaluation starts for the whole horizon as a union
+of boxes; *abstraction* builds the multi-step box abstraction of the closed loop and certifies
+the boxes from which every abstract path reaches acceptance (or, for recurrence, the Büchi
+fixed point). Both refine within the budget, then simulate every start of the evaluation
+sets (the config's n_initial states with its evaluation seed, and 1,000 with seed + 1, as
+``ltlcert reproduce``) and fail with exit status 2 if a certified start does not succeed (a
+soundness bug).
 """
 
 from __future__ import annotations
@@ -26,11 +29,23 @@ def register(subparsers) -> None:
                                           "evaluation start is simulated (JSON + heat maps).")
     p.add_argument("run", metavar="RUN_OR_POLICY",
                    help="a run directory of ltlcert train (or what load_agent accepts)")
+    p.add_argument("--engine", choices=("auto", "tubes", "abstraction"), default="auto",
+                   help="tubes: forward reach tubes of the evaluation starts' boxes (co-safety "
+                        "only); abstraction: the multi-step box abstraction and its fixed "
+                        "points (any formula); auto (default): tubes where the LDBA has an "
+                        "accepting sink, else abstraction")
+    p.add_argument("--start-width", type=float, default=0.04, metavar="W",
+                   help="tubes: owners holding an evaluation start are halved to this width "
+                        "(x, y and θ) before they are followed (default 0.04)")
+    p.add_argument("--max-width", type=float, default=0.05, metavar="W",
+                   help="tubes: widest piece of a tube (default 0.05)")
+    p.add_argument("--max-boxes", type=int, default=1000, metavar="N",
+                   help="tubes: pieces one tube may hold before it is given up (default 1000)")
     p.add_argument("--grid", default="40x40x24", metavar="NXxNYxNT",
                    help="base grid of (x, y, θ) boxes (default 40x40x24)")
     p.add_argument("--hold", type=int, default=20,
-                   help="car steps per abstract transition, the policy re-bounded at each "
-                        "(default 20)")
+                   help="abstraction: car steps per abstract transition, the policy "
+                        "re-bounded at each (default 20)")
     p.add_argument("--budget", type=float, default=600.0,
                    help="seconds for abstraction and refinement (default 600)")
     p.add_argument("--horizon", type=int, default=None,
@@ -58,6 +73,7 @@ def run(args) -> int:
     from ltlcert.verify.controllers import PolicyController
     from ltlcert.verify.refine import certify_controller
 
+    import numpy as np
     import torch
 
     # One thread: on a shared machine torch's thread pool spins against other processes
@@ -80,15 +96,29 @@ def run(args) -> int:
 
     def progress(entry):
         if not args.json:
-            print(f"round {entry['round']}: {entry['leaves']} leaves, certified "
+            print(f"round {entry['round']}: {entry['leaves']} leaves"
+                  + (f" ({entry['tried']} followed)" if "tried" in entry else "")
+                  + ", certified "
                   f"{100 * entry['certified']:.1f}% of the free workspace (q0), "
                   f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
 
-    cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
-                              horizon=horizon, budget=args.budget, progress=progress)
+    engine = _engine(args.engine, task)
+    if engine == "tubes":
+        from ltlcert.verify.tubes import certify_tubes
+
+        w = _positive(args.start_width, "--start-width"), _positive(args.max_width,
+                                                                     "--max-width")
+        cert = certify_tubes(ctrl, task, grid=(g.nx, g.ny, g.nt), horizon=horizon,
+                             budget=args.budget, max_width=(w[1],) * 3,
+                             start_width=(w[0],) * 3,
+                             max_boxes=_positive(args.max_boxes, "--max-boxes"),
+                             priority=np.concatenate(list(sets.values())), progress=progress)
+    else:
+        cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
+                                  horizon=horizon, budget=args.budget, progress=progress)
     starts = check_starts(cert, ctrl, task, sets, horizon)
     res = certificate_summary(cert, starts, {
-        "run": str(src), "member": args.member, "method": args.method,
+        "run": str(src), "member": args.member, "method": args.method, "engine": engine,
         "bounds": {"crown": "CROWN ∩ IBP", "crown-ibp": "CROWN-IBP ∩ IBP",
                    "ibp": "IBP"}[args.method],
         "experiment": cfg.name if hasattr(cfg, "name") else None})
@@ -107,3 +137,20 @@ def run(args) -> int:
         print("json:", res["json"])
         print("figure:", res["figure"])
     return 0
+
+
+def _engine(name: str, task) -> str:
+    """``auto``: tubes where the LDBA has an accepting sink (co-safety), else abstraction."""
+    if name != "auto":
+        return name
+    from ltlcert.verify.abstraction import AutomatonTables
+
+    return "abstraction" if AutomatonTables.from_task(task).buchi else "tubes"
+
+
+def _positive(x, flag: str):
+    from ltlcert.errors import ConfigError
+
+    if not x > 0:
+        raise ConfigError(f"{flag} must be positive, got {x}")
+    return x

@@ -19,8 +19,9 @@ def tiny_run(tmp_path_factory):
 
 def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
     capsys.readouterr()
-    code = main(["certify", str(tiny_run), "--grid", "8x8x6", "--hold", "5", "--budget", "0",
-                 "--horizon", "30", "--n-tight", "20", "--json", "--out-dir", str(tmp_path)])
+    code = main(["certify", str(tiny_run), "--engine", "abstraction", "--grid", "8x8x6",
+                 "--hold", "5", "--budget", "0", "--horizon", "30", "--n-tight", "20",
+                 "--json", "--out-dir", str(tmp_path)])
     assert code == 0
     res = json.loads(capsys.readouterr().out)
     assert set(res["starts"]) == {"eval6", "eval20"}
@@ -31,6 +32,26 @@ def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
     assert len(res["coverage"]["per_heading"]) == 6
     assert res["metadata"]["versions"]["torch"]
     assert (tmp_path / "certify.json").exists() and (tmp_path / "certify.png").exists()
+
+
+def test_certify_tubes_is_the_default_for_co_safety(tiny_run, tmp_path, capsys):
+    capsys.readouterr()
+    code = main(["certify", str(tiny_run), "--grid", "8x8x6", "--budget", "5",
+                 "--horizon", "30", "--n-tight", "20", "--json", "--out-dir", str(tmp_path)])
+    assert code == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["engine"] == "tubes" and res["settings"]["engine"] == "tubes"
+    assert {"owners_tried", "owners_not_tried", "max_width"} <= set(res["settings"])
+    for row in res["starts"].values():      # the tiny policy fails: nothing is certified
+        assert row["certified"] <= row["success"]
+    assert set(res["starts"]) == {"eval6", "eval20"}
+    assert (tmp_path / "certify.json").exists() and (tmp_path / "certify.png").exists()
+
+
+def test_bad_tube_width_is_named(tiny_run, tmp_path, capsys):
+    assert main(["certify", str(tiny_run), "--max-width", "0", "--out-dir",
+                 str(tmp_path)]) == 2
+    assert "--max-width" in capsys.readouterr().err
 
 
 def test_bad_grid_is_named(tiny_run, tmp_path, capsys):
