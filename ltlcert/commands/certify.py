@@ -72,6 +72,7 @@ def run(args) -> int:
     from ltlcert.verify.certificate import certificate_summary, check_starts, plot_certificate
     from ltlcert.verify.controllers import PolicyController
     from ltlcert.verify.refine import certify_controller
+    from ltlcert.verify.steepness import local_gain
 
     import numpy as np
     import torch
@@ -122,6 +123,8 @@ def run(args) -> int:
         "bounds": {"crown": "CROWN ∩ IBP", "crown-ibp": "CROWN-IBP ∩ IBP",
                    "ibp": "IBP"}[args.method],
         "experiment": cfg.name if hasattr(cfg, "name") else None})
+    first = next(iter(sets))
+    res["local_gain"] = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
     res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))
     res["figure"] = str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
     if args.json:
@@ -134,6 +137,10 @@ def run(args) -> int:
             print(f"{name}: {row['success']}/{row['n']} succeed in simulation, "
                   f"{row['certified']} certified"
                   + (f" ({100 * frac:.1f}% of the successes)" if frac is not None else ""))
+        g = res["local_gain"]
+        print(f"local gain of the actions along the {first} trajectories (a lower bound, "
+              f"δ = {g['delta']}): median {g['median']:.2f}, 90th percentile {g['p90']:.2f}, "
+              f"max {g['max']:.1f}")
         print("json:", res["json"])
         print("figure:", res["figure"])
     return 0

@@ -108,7 +108,8 @@ def retile(lo: np.ndarray, hi: np.ndarray, slot: np.ndarray, owner: np.ndarray,
 def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.ndarray,
                   horizon: int, *, dt: float, integrator: str, bounds,
                   max_width: np.ndarray, max_boxes: int = 400, chunk: int = 20000,
-                  trace: Callable | None = None) -> tuple[np.ndarray, np.ndarray]:
+                  trace: Callable | None = None, deadline: float = np.inf
+                  ) -> tuple[np.ndarray, np.ndarray, bool]:
     """Follow the tubes of N owner boxes (module docstring) from (q₀, V full).
 
     ``trace(j, lo, hi, slot, owner)``, if given, sees the pieces of the live owners at every
@@ -119,6 +120,8 @@ def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.nd
     certified : (N,) bool — every state of the owner box succeeds within ``horizon``.
     steps : (N,) int — the last step at which a branch entered the sink (certified owners),
         or the step at which the owner was given up / failed.
+    finished : False if ``time.perf_counter()`` passed ``deadline`` first (then nothing is
+        certified and the owners count as not tried).
     """
     n = len(lo)
     max_width = np.asarray(max_width, dtype=float)
@@ -129,6 +132,8 @@ def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.nd
     slot = np.full(len(blo), tables.initial, dtype=np.int64)
     dead |= np.bincount(owner, minlength=n) > max_boxes
     for j in range(int(horizon) - 1):
+        if time.perf_counter() > deadline:
+            return np.zeros(n, dtype=bool), steps, False
         keep = ~dead[owner]
         blo, bhi, slot, owner = blo[keep], bhi[keep], slot[keep], owner[keep]
         if not len(blo):
@@ -158,7 +163,7 @@ def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.nd
         over = np.bincount(owner, minlength=n) > max_boxes
         steps[over & ~dead] = j + 1
         dead |= over
-    return ~dead, steps
+    return ~dead, steps, True
 
 
 def _letter_parts(tables, blo, bhi, slot, owner, dead, steps, j):
@@ -303,17 +308,29 @@ class _TubeState:
         return np.bincount(leaf, minlength=self.part.n_leaves)
 
     def follow(self, owners: np.ndarray, batch: int, budget: float, rounds: int) -> None:
-        for a in range(0, len(owners), batch):
+        """Follow ``owners`` in batches of at most ``batch`` owners and ~``batch`` · 20
+        starting pieces, until the budget runs out (a batch cut short counts as not
+        tried)."""
+        vol = np.prod(np.ceil((self.part.hi - self.part.lo) / self.dyn["max_width"]).clip(1),
+                      axis=1)
+        a = 0
+        while a < len(owners):
             if time.perf_counter() - self.t0 >= budget:
                 return
-            ids = owners[a:a + batch]
+            cum = np.cumsum(vol[owners[a:a + batch]])
+            take = max(1, int(np.searchsorted(cum, 20 * batch, side="right")))
+            ids = owners[a:a + take]
+            a += take
             check = ids[self.unchecked[ids]]
             if len(check):
                 self.refuted[check] = self._refute(check)
                 self.unchecked[check] = False
             ids = ids[~self.refuted[ids]]
-            ok, last = tube_outcomes(self.controller, self.tables, self.part.lo[ids],
-                                     self.part.hi[ids], self.horizon, **self.dyn)
+            ok, last, done = tube_outcomes(self.controller, self.tables, self.part.lo[ids],
+                                           self.part.hi[ids], self.horizon, **self.dyn,
+                                           deadline=self.t0 + budget)
+            if not done:
+                return
             self.steps[ids] = np.where(ok, last, np.inf)
             self.tried[ids] = True
             self.history.append(self._entry(rounds))

@@ -73,7 +73,7 @@ def _traced_tube(ctrl, task, lo, hi, horizon, **kw):
 
     dyn = {"dt": task.dt, "integrator": task.integrator,
            "bounds": task.workspace.bounds.as_tuple()}
-    ok, _ = tube_outcomes(ctrl, tables, lo, hi, horizon, trace=trace, **dyn, **kw)
+    ok, _, _ = tube_outcomes(ctrl, tables, lo, hi, horizon, trace=trace, **dyn, **kw)
     return ok, seen
 
 

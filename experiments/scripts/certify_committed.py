@@ -1,0 +1,90 @@
+"""Certify every committed policy of the reproduction and tabulate certified vs empirical.
+
+    python experiments/scripts/certify_committed.py [--archive DIR] [--out DIR]
+           [--budget SECONDS] [--engine auto|tubes|abstraction] [--only SUBSTRING]
+
+For each policy directory under ``ARCHIVE/runs`` and each of its members (seeds), runs
+``ltlcert certify POLICY --member K --budget B --out-dir OUT/<run>/member<K>`` (skipped where
+that ``certify.json`` exists, so the script resumes), then writes ``OUT/table.md`` and
+``OUT/table.json``: per policy, the successes in simulation and the certified starts on the
+30 and the 1,000 evaluation states, the certified share of the free workspace's volume, the
+seconds taken, and the local gain of its actions (``ltlcert.verify.steepness``). Used for
+the README's "Certified controllers" table (issue 13 item 3).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def certify_all(archive: Path, out: Path, budget: float, engine: str, only: str | None
+                ) -> list[dict]:
+    from ltlcert.cli import main
+
+    rows = []
+    for run in sorted(p for p in (archive / "runs").iterdir() if p.is_dir()):
+        if only and only not in run.name:
+            continue
+        cfg = json.loads((run / "config.json").read_text())
+        members = [cfg["seed"] + k for k in range(cfg.get("n_seeds", 1))]
+        for k, seed in enumerate(members):
+            dest = out / run.name / f"member{k}"
+            if not (dest / "certify.json").exists():
+                code = main(["certify", str(run), "--member", str(k), "--budget", str(budget),
+                             "--engine", engine, "--out-dir", str(dest)])
+                if code != 0:
+                    raise SystemExit(f"certify failed on {run} member {k} (exit {code})")
+            res = json.loads((dest / "certify.json").read_text())
+            rows.append(_row(run.name, seed, res))
+    return rows
+
+
+def _row(run: str, seed: int, res: dict) -> dict:
+    starts = {}
+    for name, s in res["starts"].items():
+        starts[name] = {"n": s["n"], "success": s["success"], "certified": s["certified"]}
+    return {"run": run, "seed": seed, "engine": res["settings"].get("engine", "abstraction"),
+            "starts": starts, "certified_volume": res["coverage"]["certified"],
+            "seconds": res["settings"]["seconds"], "local_gain": res.get("local_gain")}
+
+
+def write_table(rows: list[dict], out: Path) -> None:
+    from ltlcert.outputs import atomic_write_json, atomic_write_text
+
+    lines = ["| policy | seed | engine | 30 states: success / certified | "
+             "1,000 states: success / certified | certified volume | s | gain p90 / max |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = []
+        for name in sorted(r["starts"], key=lambda k: r["starts"][k]["n"]):
+            s = r["starts"][name]
+            cells.append(f"{s['success']} / {s['certified']}")
+        g = r["local_gain"] or {}
+        lines.append(f"| {r['run']} | {r['seed']} | {r['engine']} | {' | '.join(cells)} | "
+                     f"{100 * r['certified_volume']:.4f}% | {r['seconds']:.0f} | "
+                     f"{g.get('p90', float('nan')):.1f} / {g.get('max', float('nan')):.1f} |")
+    atomic_write_text(out / "table.md", "\n".join(lines) + "\n")
+    atomic_write_json(out / "table.json", {"schema": "ltlcert.certify_table/1", "rows": rows},
+                      indent=1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--archive", default="experiments/results/archive")
+    ap.add_argument("--out", default="experiments/results/certify")
+    ap.add_argument("--budget", type=float, default=300.0)
+    ap.add_argument("--engine", default="auto", choices=("auto", "tubes", "abstraction"))
+    ap.add_argument("--only", default=None, help="certify only runs whose name contains this")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    rows = certify_all(Path(a.archive), out, a.budget, a.engine, a.only)
+    write_table(rows, out)
+    print((out / "table.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""Certify the hand-written pursuit law of example 1 with reach tubes (README row).
+
+    python experiments/scripts/certify_pursuit.py [--budget SECONDS] [--out DIR]
+
+Pursuit of a's centre in q₀, then of b's centre (``ltlcert.verify.controllers.
+PursuitController``), on example 1's car: ``certify_tubes`` with the evaluation starts (30
+with the config's seed, 1,000 with seed + 1) as priority, every certified start simulated
+(``check_starts`` raises on a soundness bug); ``certify.json`` and ``certify.png`` in OUT.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    from ltlcert.config import build_task, load_config
+    from ltlcert.envs import initial_states
+    from ltlcert.outputs import atomic_write_json
+    from ltlcert.verify.certificate import certificate_summary, check_starts, plot_certificate
+    from ltlcert.verify.controllers import PursuitController
+    from ltlcert.verify.steepness import local_gain
+    from ltlcert.verify.tubes import certify_tubes
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budget", type=float, default=300.0)
+    ap.add_argument("--out", default="experiments/results/certify/pursuit_example1")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    cfg = load_config("experiments/example1.toml")
+    task = build_task(cfg)
+    q0 = int(task.ldba.initial)
+    ctrl = PursuitController({q0: (-2.75, -2.75), int(task.ldba.next[q0][1]): (2.75, 2.75)})
+    seed, horizon = int(cfg.evaluation.seed), int(cfg.evaluation.horizon)
+    sets = {"eval30": initial_states(task.workspace, 30, seed),
+            "eval1000": initial_states(task.workspace, 1000, seed + 1)}
+    cert = certify_tubes(ctrl, task, horizon=horizon, budget=a.budget,
+                         priority=np.concatenate(list(sets.values())),
+                         progress=lambda e: print(e, file=sys.stderr, flush=True))
+    starts = check_starts(cert, ctrl, task, sets, horizon)
+    res = certificate_summary(cert, starts, {"controller": "pursuit a then b",
+                                             "experiment": cfg.name, "engine": "tubes"})
+    res["local_gain"] = {"set": "eval30", **local_gain(ctrl, task, sets["eval30"], horizon)}
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / "certify.json", res, indent=1)
+    plot_certificate(cert, task, starts, sets, out / "certify.png")
+    for name, row in res["starts"].items():
+        print(f"{name}: {row['success']}/{row['n']} succeed, {row['certified']} certified")
+    print(f"{cert.settings['seconds']:.0f} s; certified volume "
+          f"{100 * res['coverage']['certified']:.4f}%")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
