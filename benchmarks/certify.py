@@ -5,9 +5,12 @@ sets, against named peers, and the wall time of certifying one example-1 policy.
   (Zhang et al. 2018), vectorised over boxes vs a simple loop calling it box by box;
 * successor boxes (RK4): natural interval extension vs mean-value form (with the network's
   Jacobian), vectorised vs a per-box loop;
-* ``certify_controller`` on a run directory, if one is given (``--run``).
+* a reach tube (``ltlcert.verify.tubes``: letters, mean-value step, cutting, re-tiling) in
+  pieces × steps per second, against the bare closed-loop step it is built on;
+* ``ltlcert certify``'s engine on a run directory, if one is given (``--run``).
 
-Usage: ``python benchmarks/certify.py [--boxes 4096] [--run RUN_DIR --budget 600]``
+Usage: ``python benchmarks/certify.py [--boxes 4096] [--run RUN_DIR --engine tubes
+--budget 600]``
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ def main() -> None:
     parser.add_argument("--grid", default="40x40x24")
     parser.add_argument("--hold", type=int, default=20)
     parser.add_argument("--budget", type=float, default=600.0)
+    parser.add_argument("--engine", choices=("tubes", "abstraction"), default="tubes")
     args = parser.parse_args()
     torch.set_num_threads(1)
     n, nl = args.boxes, args.loop_boxes
@@ -93,22 +97,60 @@ def main() -> None:
     net_loop = rates["network bounds, CROWN-IBP ∩ IBP"] / rates["network bounds, CROWN-IBP, per-box loop"]
     succ_loop = rates["successor boxes, natural (RK4)"] / rates["successor boxes, natural, per-box loop"]
     print(f"vectorised vs per-box loop: CROWN-IBP {net_loop:.0f}×, successors {succ_loop:.0f}×")
+    tube = _tube_rate(ctrl, n)
+    step = rates["closed-loop step, mean-value (bounds + Jacobian + successor)"]
+    print(f"reach tube: {tube:,.0f} pieces × steps/s, {tube / step:.2f}× the bare "
+          "closed-loop step")
     if args.run:
         from ltlcert.abstraction.grid import parse_grid
         from ltlcert.config import build_task, config_from_dict
         from ltlcert.rl.train import load_agent
         from ltlcert.verify.refine import certify_controller
 
+        from ltlcert.envs import initial_states
+        from ltlcert.verify.tubes import certify_tubes
+
         agent, meta = load_agent(args.run)
-        task = build_task(config_from_dict(meta["experiment"]))
+        cfg = config_from_dict(meta["experiment"])
+        task = build_task(cfg)
         pc = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc)
         gr = parse_grid(args.grid)
         t = time.perf_counter()
-        cert = certify_controller(pc, task, grid=(gr.nx, gr.ny, gr.nt), hold=args.hold,
-                                  horizon=600, budget=args.budget)
-        print(f"\ncertify {args.run} ({args.grid}, hold {args.hold}, budget {args.budget:.0f} s): "
+        if args.engine == "tubes":
+            seed = int(cfg.evaluation.seed)
+            pri = np.concatenate([initial_states(task.workspace, cfg.evaluation.n_initial, seed),
+                                  initial_states(task.workspace, 1000, seed + 1)])
+            cert = certify_tubes(pc, task, grid=(gr.nx, gr.ny, gr.nt), horizon=600,
+                                 budget=args.budget, priority=pri)
+        else:
+            cert = certify_controller(pc, task, grid=(gr.nx, gr.ny, gr.nt), hold=args.hold,
+                                      horizon=600, budget=args.budget)
+        print(f"\ncertify {args.run} ({args.engine}, {args.grid}, budget {args.budget:.0f} s): "
               f"{time.perf_counter() - t:.0f} s wall, {cert.partition.n_leaves} leaves, "
               f"{100 * cert.coverage()['certified']:.1f}% of the free workspace certified")
+
+
+def _tube_rate(ctrl, n: int, steps: int = 20) -> float:
+    """Pieces × steps per second of reach tubes from n small boxes over ``steps`` steps
+    (``F a`` on a workspace whose a is out of reach, so no tube ends early)."""
+    from ltlcert.envs.task import make_task
+    from ltlcert.envs.workspace import Workspace
+    from ltlcert.verify.abstraction import AutomatonTables
+    from ltlcert.verify.tubes import tube_outcomes
+
+    task = make_task("F a", Workspace((-5, 5, -5, 5), {"a": (4.9, 5.0, 4.9, 5.0)}))
+    rng = np.random.default_rng(1)
+    c = rng.uniform([-4, -4, -np.pi], [4, 4, np.pi], (max(n // 8, 1), 3))
+    seen = [0]
+
+    def count(j, lo, *_):
+        seen[0] += len(lo)
+
+    t = time.perf_counter()
+    tube_outcomes(ctrl, AutomatonTables.from_task(task), c - 0.01, c + 0.01, steps + 1,
+                  dt=0.1, integrator="rk4", bounds=(-5, 5, -5, 5), max_width=np.full(3, 0.05),
+                  max_boxes=1000, trace=count)
+    return seen[0] / (time.perf_counter() - t)
 
 
 if __name__ == "__main__":
