@@ -91,3 +91,17 @@ def test_broken_checkpoint_is_a_clear_error(tmp_path, capsys, run):
     (broken / "checkpoint.pt").write_bytes(b"not a checkpoint")
     for cmd in ("evaluate", "plot"):
         _fails(capsys, [cmd, str(broken)], f"{broken / 'checkpoint.pt'}: not a readable")
+
+
+def test_a_closed_pipe_ends_quietly():
+    """``ltlcert reproduce --dry-run | head -1``: no traceback when the reader goes away."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "ltlcert.cli", "reproduce", "--dry-run"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.readline()
+    proc.stdout.close()          # the reader is gone before the writer has finished
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=120)
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
