@@ -17,7 +17,9 @@ CORA, with interval boxes and splitting in place of Taylor models and zonotopes)
    at (q, V) of s — the mean-value successor box of
    :mod:`~ltlcert.verify.successors` — and continues in δ(s, σ);
 3. successor boxes wider than ``max_width`` are cut into equal pieces (so the mean-value form
-   stays tight); an owner with more than ``max_boxes`` pieces at once is given up;
+   stays tight), and the pieces of one (owner, state) that overlap heavily are re-tiled
+   (:func:`retile`); an owner with more than ``max_boxes`` pieces at once, or whose piece
+   widens past ``blowup`` × ``max_width`` in one step, is given up;
 4. an owner is **certified** when every branch has entered the accepting sink by step H − 2
    (so the sink's accepting loop is taken by step H − 1: the evaluation's success criterion,
    ``ltlcert.rl.evaluate.success_criterion``) without a trap.
@@ -108,9 +110,12 @@ def retile(lo: np.ndarray, hi: np.ndarray, slot: np.ndarray, owner: np.ndarray,
 def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.ndarray,
                   horizon: int, *, dt: float, integrator: str, bounds,
                   max_width: np.ndarray, max_boxes: int = 400, chunk: int = 20000,
-                  trace: Callable | None = None, deadline: float = np.inf
-                  ) -> tuple[np.ndarray, np.ndarray, bool]:
+                  trace: Callable | None = None, deadline: float = np.inf,
+                  blowup: float = 4.0) -> tuple[np.ndarray, np.ndarray, bool]:
     """Follow the tubes of N owner boxes (module docstring) from (q₀, V full).
+
+    An owner is given up when it holds more than ``max_boxes`` pieces, or when one step
+    widens a piece past ``blowup`` × ``max_width`` in some dimension.
 
     ``trace(j, lo, hi, slot, owner)``, if given, sees the pieces of the live owners at every
     step j before the letters are read (the soundness tests check them against simulation).
@@ -158,6 +163,11 @@ def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.nd
             nhi.append(out[1])
         blo = np.concatenate(nlo) if nlo else plo
         bhi = np.concatenate(nhi) if nhi else phi
+        # one step that widens a piece past blowup × max_width is an explosion (a steep
+        # switch of the controller inside the piece): its owner would only multiply pieces
+        burst = own[((bhi - blo) > blowup * max_width).any(axis=1)]
+        steps[burst[~dead[burst]]] = j + 1
+        dead[burst] = True
         blo, bhi, slot, owner = retile(*split_wide(blo, bhi, max_width, tgt, own),
                                        max_width)
         over = np.bincount(owner, minlength=n) > max_boxes
@@ -274,7 +284,8 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
                      "budget": budget, "max_width": [float(w) for w in max_width],
                      "max_boxes": int(max_boxes), "max_depth": max_depth,
                      "integrator": task.integrator, "dt": task.dt,
-                     "mode": "co-safety (reach tubes)", "owners_tried": int(st.tried.sum()),
+                     "mode": "co-safety (reach tubes)", "tubes_followed": st.followed,
+                     "owners_tried": int(st.tried.sum()),
                      "owners_not_tried": int((~st.tried & ~st.refuted).sum()),
                      "seconds": time.perf_counter() - t0}
     return cert
@@ -288,13 +299,16 @@ class _TubeState:
         self.controller, self.task, self.tables, self.live = controller, task, tables, live
         self.part, self.horizon, self.dyn, self.t0 = part, horizon, dyn, t0
         self.progress, self.history = progress, []
+        self.followed = 0           # tubes followed to the end, over every round
         self.col = int(np.flatnonzero(live == tables.initial)[0])
         n = part.n_leaves
         self.steps = np.full(n, np.inf)
         self.tried = np.zeros(n, dtype=bool)
         self.depth = np.zeros(n, dtype=np.int64)
-        self.refuted = self._refute(np.arange(n))
-        self.unchecked = np.zeros(n, dtype=bool)
+        # simulated lazily, when an owner is first followed: with priority states most
+        # base cells are never followed within the budget
+        self.refuted = np.zeros(n, dtype=bool)
+        self.unchecked = np.ones(n, dtype=bool)
         self.regions = [task.workspace.regions[a].as_tuple() for a in task.workspace.regions]
 
     def _refute(self, leaves: np.ndarray) -> np.ndarray:
@@ -333,6 +347,7 @@ class _TubeState:
                 return
             self.steps[ids] = np.where(ok, last, np.inf)
             self.tried[ids] = True
+            self.followed += len(ids)
             self.history.append(self._entry(rounds))
             if self.progress is not None:
                 self.progress(self.history[-1])
@@ -372,6 +387,7 @@ class _TubeState:
         vol = free_area(p.lo, p.hi, self.regions) * (p.hi[:, 2] - p.lo[:, 2])
         tot = vol.sum()
         return {"round": rounds, "leaves": int(p.n_leaves), "tried": int(self.tried.sum()),
+                "followed": self.followed,
                 "certified": float(vol[np.isfinite(self.steps)].sum() / tot),
                 "failing_in_simulation": float(vol[self.refuted].sum() / tot),
                 "seconds": time.perf_counter() - self.t0}

@@ -41,7 +41,8 @@ def test_certify_tubes_is_the_default_for_co_safety(tiny_run, tmp_path, capsys):
     assert code == 0
     res = json.loads(capsys.readouterr().out)
     assert res["engine"] == "tubes" and res["settings"]["engine"] == "tubes"
-    assert {"owners_tried", "owners_not_tried", "max_width"} <= set(res["settings"])
+    assert {"owners_tried", "owners_not_tried", "tubes_followed", "max_width"} <= set(
+        res["settings"])
     for row in res["starts"].values():      # the tiny policy fails: nothing is certified
         assert row["certified"] <= row["success"]
     assert set(res["starts"]) == {"eval6", "eval20"}
