@@ -208,7 +208,7 @@ def _letter_parts(tables, blo, bhi, slot, owner, dead, steps, j):
 
 def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24),
                   horizon: int = 600, budget: float = 600.0, max_width=(0.05, 0.05, 0.05),
-                  max_boxes: int = 1000, max_depth: int = 12, batch: int = 1000,
+                  max_boxes: int = 1000, max_depth: int = 12, batch: int = 250,
                   priority: np.ndarray | None = None, start_width=(0.04, 0.04, 0.04),
                   max_rounds: int | None = None, rest: bool = True,
                   progress: Callable[[dict], None] | None = None) -> Certificate:
