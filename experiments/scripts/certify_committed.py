@@ -8,7 +8,7 @@ For each policy directory under ``ARCHIVE/runs`` and each of its members (seeds)
 that ``certify.json`` exists, so the script resumes), then writes ``OUT/table.md`` and
 ``OUT/table.json``: per policy, the successes in simulation and the certified starts on the
 30 and the 1,000 evaluation states, the certified share of the free workspace's volume, the
-seconds taken, and the local gain of its actions (``ltlcert.verify.steepness``). Used for
+tubes followed (over every refinement round), the seconds taken, and the local gain of its actions (``ltlcert.verify.steepness``). Used for
 the README's "Certified controllers" table (issue 13 item 3).
 """
 
@@ -48,15 +48,17 @@ def _row(run: str, seed: int, res: dict) -> dict:
         starts[name] = {"n": s["n"], "success": s["success"], "certified": s["certified"]}
     return {"run": run, "seed": seed, "engine": res["settings"].get("engine", "abstraction"),
             "starts": starts, "certified_volume": res["coverage"]["certified"],
-            "seconds": res["settings"]["seconds"], "local_gain": res.get("local_gain")}
+            "seconds": res["settings"]["seconds"], "local_gain": res.get("local_gain"),
+            "tubes_followed": res["settings"].get("tubes_followed")}
 
 
 def write_table(rows: list[dict], out: Path) -> None:
     from ltlcert.outputs import atomic_write_json, atomic_write_text
 
     lines = ["| policy | seed | engine | 30 states: success / certified | "
-             "1,000 states: success / certified | certified volume | s | gain p90 / max |",
-             "|---|---|---|---|---|---|---|---|"]
+             "1,000 states: success / certified | certified volume | tubes followed | s | "
+             "gain p90 / max |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         cells = []
         for name in sorted(r["starts"], key=lambda k: r["starts"][k]["n"]):
@@ -64,7 +66,8 @@ def write_table(rows: list[dict], out: Path) -> None:
             cells.append(f"{s['success']} / {s['certified']}")
         g = r["local_gain"] or {}
         lines.append(f"| {r['run']} | {r['seed']} | {r['engine']} | {' | '.join(cells)} | "
-                     f"{100 * r['certified_volume']:.4f}% | {r['seconds']:.0f} | "
+                     f"{100 * r['certified_volume']:.4f}% | {r['tubes_followed']} | "
+                     f"{r['seconds']:.0f} | "
                      f"{g.get('p90', float('nan')):.1f} / {g.get('max', float('nan')):.1f} |")
     atomic_write_text(out / "table.md", "\n".join(lines) + "\n")
     atomic_write_json(out / "table.json", {"schema": "ltlcert.certify_table/1", "rows": rows},
