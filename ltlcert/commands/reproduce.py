@@ -83,6 +83,10 @@ def register(subparsers) -> None:
     p.add_argument("--report-only", action="store_true",
                    help="run nothing: write the tables, figures and summary.json from the "
                         "jobs that have finished (the others are listed as not run)")
+    p.add_argument("--only", action="append", default=None, metavar="GLOB",
+                   help="run only the jobs whose id matches GLOB (repeatable; e.g. "
+                        "'evaluate/example1/*'), and the unfinished jobs they depend on; the "
+                        "report still covers the whole plan")
     p.add_argument("--dry-run", action="store_true",
                    help="print the job graph (and which jobs are done) and exit")
     p.set_defaults(func=run)
@@ -191,7 +195,8 @@ def run(args: argparse.Namespace) -> int:
         summary, rep = reproduce(plan, out, work, backend=args.backend, n_jobs=n_jobs,
                                  address=args.ray_address, figures=not args.no_figures,
                                  command=command_line(args), log=log,
-                                 report_only=args.report_only, archive=archive)
+                                 report_only=args.report_only, archive=archive,
+                                 only=args.only)
     label = None if not summary else next(iter(next(iter(summary.values())).values())
                                           ).get("label")
     print(console_table(summary, label))

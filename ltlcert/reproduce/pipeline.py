@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
+import fnmatch
 import os
 import sys
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
+from ltlcert.errors import ConfigError
 from ltlcert.reproduce.archive import ARCHIVE_NAME, export_archive, import_archive
-from ltlcert.reproduce.jobs import Plan, build_jobs
+from ltlcert.reproduce.jobs import Job, Plan, build_jobs
 from ltlcert.reproduce.report import (finished_evaluations, finished_ids, run_label,
                                       write_report)
 from ltlcert.reproduce.runner import RunReport, run_jobs
 
-__all__ = ["reproduce", "run_meta"]
+__all__ = ["reproduce", "run_meta", "select_jobs"]
 
 
 def run_meta(plan: Plan, command: str | None = None) -> dict[str, Any]:
@@ -48,11 +50,32 @@ def _finished_label(plan: Plan, jobs, done) -> str | None:
     return run_label(plan.quick, plan.steps or 1_000_000, seeds, configs)
 
 
+def select_jobs(jobs: Sequence[Job], patterns: Sequence[str]) -> list[Job]:
+    """The jobs whose id matches one of the glob ``patterns``, with every job they depend
+    on (transitively; finished ones are skipped by the runner), in the graph's order.
+    ConfigError if a pattern matches no job, naming it."""
+    by_id = {j.id: j for j in jobs}
+    for pat in patterns:
+        if not any(fnmatch.fnmatchcase(j.id, pat) for j in jobs):
+            raise ConfigError(f"--only {pat!r} matches no job of the plan (ids look like "
+                              f"{jobs[0].id if jobs else 'train/example1/uniform/s0'!r}; "
+                              "see --dry-run)")
+    keep = {j.id for j in jobs if any(fnmatch.fnmatchcase(j.id, p) for p in patterns)}
+    todo = list(keep)
+    while todo:
+        for dep in by_id[todo.pop()].deps:
+            if dep not in keep:
+                keep.add(dep)
+                todo.append(dep)
+    return [j for j in jobs if j.id in keep]
+
+
 def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
               backend: str = "process", n_jobs: int = 1, address: str | None = None,
               limit: int | None = None, command: str | None = None, figures: bool = True,
               log: Callable[[str], None] | None = None, report_only: bool = False,
-              archive: str | os.PathLike | None = None) -> tuple[dict[str, Any], RunReport]:
+              archive: str | os.PathLike | None = None, only: Sequence[str] | None = None
+              ) -> tuple[dict[str, Any], RunReport]:
     """Run the reproduction of ``plan`` and write its report into ``out``.
 
     Jobs and training runs live in ``work`` (checkpoints: not for committing); finished jobs
@@ -63,6 +86,9 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     ``archive`` (default ``out/archive``) is the committed evidence
     (:mod:`ltlcert.reproduce.archive`): its finished jobs are laid into ``work`` first where
     ``work`` has none of its own, and every finished job is exported to it afterwards.
+
+    ``only`` (glob patterns of job ids) restricts what runs to the matching jobs and their
+    dependencies (:func:`select_jobs`); the report covers the whole plan either way.
     """
     jobs = build_jobs(plan)
     meta = run_meta(plan, command)   # the commit the run started from
@@ -72,7 +98,7 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     if imported and log is not None:
         log(f"{imported} finished job(s) taken from {archive}")
     if not report_only:
-        rep = run_jobs(jobs, Path(work), backend=be, n_jobs=n_jobs, address=address,
+        rep = run_jobs(jobs if only is None else select_jobs(jobs, only), Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
     done = finished_ids(jobs, work)       # the markers are read once, here
     if report_only:

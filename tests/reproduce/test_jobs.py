@@ -208,3 +208,26 @@ def test_set_takes_dotted_experiment_keys_and_bare_ddpg_keys():
     bad = build_parser().parse_args(["reproduce", "--set", "reward.kind=potential"])
     with pytest.raises(ConfigError, match="episode.on_regress"):
         build_jobs(plan_from_args(bad))     # example3_case1 has on_regress = "trap"
+
+
+def test_only_selects_matching_jobs_and_their_dependencies():
+    from ltlcert.reproduce.pipeline import select_jobs
+
+    plan = Plan(seeds=6, batch_seeds=3, batch_by_config={"example1": (1, 2, 3)})
+    jobs = build_jobs(plan)
+    sel = [j.id for j in select_jobs(jobs, ["evaluate/example1/uniform/s[12]"])]
+    assert sel == ["train/example1/uniform/s1-2", "evaluate/example1/uniform/s1",
+                   "evaluate/example1/uniform/s2"]
+    both = {j.id for j in select_jobs(jobs, ["evaluate/example2/*/s0", "audit/example1"])}
+    assert {"evaluate/example2/fixed/s0", "train/example2/fixed/s0-2", "audit/example1"} <= both
+    assert not any(i.startswith("train/example1") for i in both)
+    order = [j.id for j in jobs]
+    assert [order.index(i) for i in sel] == sorted(order.index(i) for i in sel)
+
+
+def test_only_naming_no_job_is_refused():
+    from ltlcert.errors import ConfigError
+    from ltlcert.reproduce.pipeline import select_jobs
+
+    with pytest.raises(ConfigError, match="'evaluate/nope/\\*' matches no job"):
+        select_jobs(build_jobs(Plan()), ["evaluate/nope/*"])
