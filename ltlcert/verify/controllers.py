@@ -33,6 +33,7 @@ from ltlcert.verify.network_bounds import (ReluNetwork, network_bounds_with_jaco
                                            network_output_bounds, observation_box)
 
 __all__ = ["Controller", "PolicyController", "PursuitController", "HeadingController",
+           "AbstractionController",
            "simulate"]
 
 
@@ -280,3 +281,73 @@ def simulate(controller: Controller, task, states: np.ndarray, horizon: int,
         hits[:, t] = acc[:, q_before, info["label"]].T
         trap[:, t] = info["trap"]
     return success_criterion(hits, trap)
+
+
+class AbstractionController:
+    """π* of a grid abstraction's product run on the car: at every step the action of the
+    product state (cell holding the car, q, V) — exactly ``abstraction_controller_rollout``
+    of ``ltlcert.certify.crossval`` (states outside the product, or without a choice, take
+    the abstraction's last action, as there).
+
+    Over a box its action bound is the hull of the actions of every cell the box meets (the
+    box padded by 10⁻⁹, so that θ wrapped by the env in floating point cannot land in a cell
+    the range missed); more than ``max_cells`` cells give the whole action box. There is no
+    Jacobian (the law is piecewise constant), so successors use the natural enclosure.
+    ε-choices are not supported (none of the paper's configs has an ε-edge).
+
+    Parameters
+    ----------
+    prod : the abstraction's product (``inst.prod``); ab : the Abstraction;
+    policy : (n_product,) choice per product state (``optimal_policy(...).policy``).
+    """
+
+    def __init__(self, prod, ab, policy: np.ndarray, max_cells: int = 64):
+        self.prod, self.ab, self.max_cells = prod, ab, int(max_cells)
+        choice = np.asarray(policy, dtype=np.int64)
+        mdp_choice = prod.choice_mdp[np.maximum(choice, 0)]
+        if ((choice >= 0) & (mdp_choice < 0)).any():
+            raise ConfigError("π* takes ε-choices: not supported by AbstractionController")
+        acts = np.asarray(ab.actions, dtype=np.float64)
+        stop = len(acts) - 1
+        idx = np.where((choice >= 0) & (mdp_choice >= 0),
+                       ab.mdp.actions[np.maximum(mdp_choice, 0)], stop)
+        self.table = np.concatenate([acts[idx], acts[stop:]])     # row −1: absent
+
+    def _rows(self, cells: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.prod.index(cells, q, v)
+
+    def actions(self, obs, states, q, v):
+        cells = self.ab.grid.cell_of(np.asarray(states, dtype=np.float64))
+        return self.table[self._rows(cells, q, v)]
+
+    def action_bounds(self, lo, hi, q, v):
+        g = self.ab.grid
+        xmin, _, ymin, _ = g.bounds
+        base = np.array([xmin, ymin, -np.pi])
+        dims = np.array([g.nx, g.ny, g.nt])
+        i0 = np.floor((np.asarray(lo, float) - 1e-9 - base) / g.steps).astype(np.int64)
+        i1 = np.floor((np.asarray(hi, float) + 1e-9 - base) / g.steps).astype(np.int64)
+        i0[:, :2], i1[:, :2] = np.clip(i0[:, :2], 0, dims[:2] - 1), \
+            np.clip(i1[:, :2], 0, dims[:2] - 1)
+        span = i1 - i0 + 1
+        span[:, 2] = np.minimum(span[:, 2], g.nt)
+        count = span.prod(axis=1)
+        n = len(lo)
+        alo, ahi = np.full((n, 2), np.inf), np.full((n, 2), -np.inf)
+        small = np.flatnonzero(count <= self.max_cells)
+        if len(small):
+            rep = np.repeat(small, count[small])
+            k = np.arange(len(rep)) - np.repeat(np.cumsum(count[small]) - count[small],
+                                                 count[small])
+            sp = span[rep]
+            off = np.stack([k % sp[:, 0], (k // sp[:, 0]) % sp[:, 1],
+                            k // (sp[:, 0] * sp[:, 1])], 1)
+            ijk = i0[rep] + off
+            ijk[:, 2] %= g.nt
+            cells = (ijk[:, 0] * g.ny + ijk[:, 1]) * g.nt + ijk[:, 2]
+            a = self.table[self._rows(cells, np.asarray(q)[rep], np.asarray(v)[rep])]
+            np.minimum.at(alo, rep, a)
+            np.maximum.at(ahi, rep, a)
+        big = count > self.max_cells
+        alo[big], ahi[big] = self.table.min(axis=0), self.table.max(axis=0)
+        return alo, ahi

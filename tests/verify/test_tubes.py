@@ -184,3 +184,38 @@ def test_recurrence_is_refused_by_tubes():
     task = make_task("GF a", ws)
     with pytest.raises(ConfigError, match="co-safety"):
         certify_tubes(HeadingController({0: 0.0}), task, grid=(4, 4, 4), budget=0.0)
+
+
+@pytest.fixture(scope="module")
+def pi_star(example1):
+    """π* of a coarse abstraction of example 1 as a car controller (crossval's)."""
+    from ltlcert.abstraction.grid import Grid
+    from ltlcert.certify.exact import optimal_policy
+    from ltlcert.certify.paper import config_instance
+    from ltlcert.certify.reward import shaped_reward
+    from ltlcert.verify.controllers import AbstractionController
+
+    cfg = load_config("experiments/example1.toml")
+    inst, ab = config_instance(cfg, Grid(16, 16, 12, bounds=(-5.0, 5.0, -5.0, 5.0)),
+                               task=example1)
+    sr = shaped_reward(inst.prod, inst.marks, inst.distance, r_g=example1.r_g,
+                       r_n=example1.r_n, r_d=example1.r_d, trap_semantics="terminate")
+    policy = optimal_policy(inst.prod, sr.reward, 0.99 ** ab.hold).policy
+    return inst, ab, policy, AbstractionController(inst.prod, ab, policy)
+
+
+def test_pi_star_controller_is_crossvals_rollout(example1, pi_star):
+    from ltlcert.certify.crossval import abstraction_controller_rollout
+
+    inst, ab, policy, ctrl = pi_star
+    states = initial_states(example1.workspace, 60, 5)
+    ok, _ = abstraction_controller_rollout(inst, ab, policy, example1, states, 300)
+    assert np.array_equal(simulate(ctrl, example1, states, 300), ok)
+
+
+def test_pi_star_trajectories_stay_in_their_tubes(example1, pi_star):
+    ctrl = pi_star[3]
+    rng = np.random.default_rng(6)
+    c = np.column_stack([rng.uniform(-4, 4, 6), rng.uniform(-4, 4, 6), rng.uniform(-3, 3, 6)])
+    _assert_trajectories_in_tubes(ctrl, example1, c - 0.02, c + 0.02, 80,
+                                  max_width=np.full(3, 0.05), max_boxes=2000)
