@@ -27,11 +27,11 @@ def certify_pistar(stem: str, budget: float, out: Path) -> dict:
     from ltlcert.certify.paper import AUDIT_HOLD, config_instance
     from ltlcert.certify.reward import shaped_reward
     from ltlcert.config import build_task, load_config
-    from ltlcert.envs import initial_states
     from ltlcert.outputs import atomic_write_json
     from ltlcert.reproduce.jobs import resolve_config
     from ltlcert.rl.ddpg import DDPGConfig
-    from ltlcert.verify.certificate import certificate_summary, check_starts, plot_certificate
+    from ltlcert.verify.certificate import (certificate_summary, check_starts,
+                                            evaluation_sets, plot_certificate)
     from ltlcert.verify.controllers import AbstractionController
     from ltlcert.verify.steepness import local_gain
     from ltlcert.verify.tubes import certify_tubes
@@ -45,10 +45,8 @@ def certify_pistar(stem: str, budget: float, out: Path) -> dict:
     gamma = DDPGConfig.from_dict(cfg.ddpg).gamma ** AUDIT_HOLD
     ctrl = AbstractionController(inst.prod, ab, optimal_policy(inst.prod, sr.reward,
                                                                gamma).policy)
-    seed, horizon = int(cfg.evaluation.seed), int(cfg.evaluation.horizon)
-    sets = {f"eval{cfg.evaluation.n_initial}":
-            initial_states(task.workspace, cfg.evaluation.n_initial, seed),
-            "eval1000": initial_states(task.workspace, 1000, seed + 1)}
+    horizon = int(cfg.evaluation.horizon)
+    sets = evaluation_sets(cfg, task)
     cert = certify_tubes(ctrl, task, horizon=horizon, budget=budget,
                          priority=np.concatenate(list(sets.values())),
                          progress=lambda e: print(e, file=sys.stderr, flush=True))

@@ -21,9 +21,9 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from ltlcert.config import build_task, load_config
-    from ltlcert.envs import initial_states
     from ltlcert.outputs import atomic_write_json
-    from ltlcert.verify.certificate import certificate_summary, check_starts, plot_certificate
+    from ltlcert.verify.certificate import (certificate_summary, check_starts,
+                                            evaluation_sets, plot_certificate)
     from ltlcert.verify.controllers import PursuitController
     from ltlcert.verify.steepness import local_gain
     from ltlcert.verify.tubes import certify_tubes
@@ -37,9 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     task = build_task(cfg)
     q0 = int(task.ldba.initial)
     ctrl = PursuitController({q0: (-2.75, -2.75), int(task.ldba.next[q0][1]): (2.75, 2.75)})
-    seed, horizon = int(cfg.evaluation.seed), int(cfg.evaluation.horizon)
-    sets = {"eval30": initial_states(task.workspace, 30, seed),
-            "eval1000": initial_states(task.workspace, 1000, seed + 1)}
+    horizon = int(cfg.evaluation.horizon)
+    sets = evaluation_sets(cfg, task)
     cert = certify_tubes(ctrl, task, horizon=horizon, budget=a.budget,
                          priority=np.concatenate(list(sets.values())),
                          progress=lambda e: print(e, file=sys.stderr, flush=True))

@@ -66,10 +66,10 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.config import build_task, config_from_dict
-    from ltlcert.envs import initial_states
     from ltlcert.outputs import atomic_write_json, output_dir
     from ltlcert.rl.train import load_agent
-    from ltlcert.verify.certificate import certificate_summary, check_starts, plot_certificate
+    from ltlcert.verify.certificate import (certificate_summary, check_starts,
+                                            evaluation_sets, plot_certificate)
     from ltlcert.verify.controllers import PolicyController
     from ltlcert.verify.refine import certify_controller
     from ltlcert.verify.steepness import local_gain
@@ -90,10 +90,7 @@ def run(args) -> int:
     horizon = cfg.evaluation.horizon if args.horizon is None else int(args.horizon)
     ctrl = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc,
                             member=args.member, method=args.method)
-    seed = int(cfg.evaluation.seed)
-    sets = {f"eval{cfg.evaluation.n_initial}": initial_states(task.workspace,
-                                                               cfg.evaluation.n_initial, seed),
-            f"eval{args.n_tight}": initial_states(task.workspace, args.n_tight, seed + 1)}
+    sets = evaluation_sets(cfg, task, args.n_tight)
 
     def progress(entry):
         if not args.json:

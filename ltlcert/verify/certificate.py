@@ -17,7 +17,17 @@ from ltlcert.errors import SoundnessError
 from ltlcert.verify.controllers import simulate
 from ltlcert.verify.refine import Certificate
 
-__all__ = ["check_starts", "certificate_summary", "plot_certificate"]
+__all__ = ["evaluation_sets", "check_starts", "certificate_summary", "plot_certificate"]
+
+
+def evaluation_sets(cfg, task, n_tight: int = 1000) -> dict[str, np.ndarray]:
+    """The start sets every certificate is checked on, as ``ltlcert reproduce`` evaluates:
+    the config's n_initial states with its evaluation seed, and ``n_tight`` with seed + 1."""
+    from ltlcert.envs import initial_states
+
+    seed, n = int(cfg.evaluation.seed), int(cfg.evaluation.n_initial)
+    return {f"eval{n}": initial_states(task.workspace, n, seed),
+            f"eval{n_tight}": initial_states(task.workspace, n_tight, seed + 1)}
 
 
 def check_starts(cert: Certificate, controller, task, sets: dict[str, np.ndarray],

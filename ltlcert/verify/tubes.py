@@ -49,7 +49,7 @@ import numpy as np
 from ltlcert.errors import ConfigError
 from ltlcert.verify.abstraction import AutomatonTables, _step, box_letters, letter_box
 from ltlcert.verify.partition import Partition
-from ltlcert.verify.refine import Certificate, _refute
+from ltlcert.verify.refine import Certificate, _refute, free_area
 
 __all__ = ["tube_outcomes", "certify_tubes", "split_wide", "retile"]
 
@@ -381,8 +381,6 @@ class _TubeState:
         self.refuted = refuted
 
     def _entry(self, rounds: int) -> dict:
-        from ltlcert.verify.refine import free_area
-
         p = self.part
         vol = free_area(p.lo, p.hi, self.regions) * (p.hi[:, 2] - p.lo[:, 2])
         tot = vol.sum()
