@@ -2,9 +2,10 @@
 
 Example: ``ltlcert certify runs/example1-uniform-s0 --budget 600``
 
-Two engines (``ltlcert.verify``): *tubes* (default for co-safety formulas) follows the
-reachable set of small boxes around the evaluation starts for the whole horizon as a union
-of boxes; *abstraction* builds the multi-step box abstraction of the closed loop and certifies
+Three engines (``ltlcert.verify``): *zonotopes* (default for co-safety formulas) follows
+the reachable set of a small box around each evaluation start for the whole horizon as one
+zonotope per automaton branch; *tubes* does the same with a union of boxes; *abstraction*
+builds the multi-step box abstraction of the closed loop and certifies
 the boxes from which every abstract path reaches acceptance (or, for recurrence, the Büchi
 fixed point). Both refine within the budget, then simulate every start of the evaluation
 sets (the config's n_initial states with its evaluation seed, and 1,000 with seed + 1, as
@@ -18,7 +19,9 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "ENGINES"]
+
+ENGINES = ("auto", "zonotopes", "tubes", "abstraction")
 
 
 def register(subparsers) -> None:
@@ -29,18 +32,27 @@ def register(subparsers) -> None:
                                           "evaluation start is simulated (JSON + heat maps).")
     p.add_argument("run", metavar="RUN_OR_POLICY",
                    help="a run directory of ltlcert train (or what load_agent accepts)")
-    p.add_argument("--engine", choices=("auto", "tubes", "abstraction"), default="auto",
-                   help="tubes: forward reach tubes of the evaluation starts' boxes (co-safety "
-                        "only); abstraction: the multi-step box abstraction and its fixed "
-                        "points (any formula); auto (default): tubes where the LDBA has an "
-                        "accepting sink, else abstraction")
-    p.add_argument("--start-width", type=float, default=0.04, metavar="W",
-                   help="tubes: owners holding an evaluation start are halved to this width "
-                        "(x, y and θ) before they are followed (default 0.04)")
+    p.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="zonotopes: forward reach tubes of the evaluation starts' boxes, one "
+                        "zonotope per automaton branch; tubes: the same as a union of boxes "
+                        "(both co-safety only); abstraction: the multi-step box abstraction "
+                        "and its fixed points (any formula); auto (default): zonotopes where "
+                        "the LDBA has an accepting sink, else abstraction")
+    p.add_argument("--arithmetic", choices=("float32", "float64"), default="float32",
+                   help="the precision the policy is evaluated in: float32 (default; as the "
+                        "env and ltlcert evaluate run it) or float64 (the same weights in "
+                        "float64: a different deployment, certified and simulated as such)")
+    p.add_argument("--start-width", type=float, default=None, metavar="W",
+                   help="tubes/zonotopes: owners holding an evaluation start are halved to "
+                        "this width (x, y and θ) before they are followed (default 0.04 for "
+                        "tubes, 1e-5 for zonotopes)")
+    p.add_argument("--order", type=int, default=20,
+                   help="zonotopes: generators kept after each step, plus 3 (default 20)")
     p.add_argument("--max-width", type=float, default=0.05, metavar="W",
                    help="tubes: widest piece of a tube (default 0.05)")
-    p.add_argument("--max-boxes", type=int, default=1000, metavar="N",
-                   help="tubes: pieces one tube may hold before it is given up (default 1000)")
+    p.add_argument("--max-boxes", type=int, default=None, metavar="N",
+                   help="tubes: pieces one tube may hold before it is given up; zonotopes: "
+                        "automaton branches (default 1000 for tubes, 32 for zonotopes)")
     p.add_argument("--grid", default="40x40x24", metavar="NXxNYxNT",
                    help="base grid of (x, y, θ) boxes (default 40x40x24)")
     p.add_argument("--hold", type=int, default=20,
@@ -89,7 +101,8 @@ def run(args) -> int:
     task = build_task(cfg)
     horizon = cfg.evaluation.horizon if args.horizon is None else int(args.horizon)
     ctrl = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc,
-                            member=args.member, method=args.method)
+                            member=args.member, method=args.method,
+                            arithmetic=args.arithmetic)
     sets = evaluation_sets(cfg, task, args.n_tight)
 
     def progress(entry):
@@ -101,15 +114,22 @@ def run(args) -> int:
                   f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
 
     engine = _engine(args.engine, task)
-    if engine == "tubes":
+    if engine in ("tubes", "zonotopes"):
         from ltlcert.verify.tubes import certify_tubes
 
-        w = _positive(args.start_width, "--start-width"), _positive(args.max_width,
-                                                                     "--max-width")
+        zono = engine == "zonotopes"
+        start = args.start_width if args.start_width is not None else (1e-5 if zono else 0.04)
+        boxes = args.max_boxes if args.max_boxes is not None else (32 if zono else 1000)
+        w = _positive(start, "--start-width"), _positive(args.max_width, "--max-width")
         cert = certify_tubes(ctrl, task, grid=(g.nx, g.ny, g.nt), horizon=horizon,
                              budget=args.budget, max_width=(w[1],) * 3,
                              start_width=(w[0],) * 3,
-                             max_boxes=_positive(args.max_boxes, "--max-boxes"),
+                             max_boxes=_positive(boxes, "--max-boxes"),
+                             sets="zonotopes" if zono else "boxes",
+                             order=_positive(args.order, "--order"),
+                             # zonotopes: phase 2's base cells (0.25 wide) of a steep policy
+                             # never certify; the budget goes to the evaluation starts
+                             rest=not zono,
                              priority=np.concatenate(list(sets.values())), progress=progress)
     else:
         cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
@@ -117,6 +137,7 @@ def run(args) -> int:
     starts = check_starts(cert, ctrl, task, sets, horizon)
     res = certificate_summary(cert, starts, {
         "run": str(src), "member": args.member, "method": args.method, "engine": engine,
+        "arithmetic": args.arithmetic,
         "bounds": {"crown": "CROWN ∩ IBP", "crown-ibp": "CROWN-IBP ∩ IBP",
                    "ibp": "IBP"}[args.method],
         "experiment": cfg.name if hasattr(cfg, "name") else None})
@@ -144,12 +165,13 @@ def run(args) -> int:
 
 
 def _engine(name: str, task) -> str:
-    """``auto``: tubes where the LDBA has an accepting sink (co-safety), else abstraction."""
+    """``auto``: zonotopes where the LDBA has an accepting sink (co-safety), else
+    abstraction."""
     if name != "auto":
         return name
     from ltlcert.verify.abstraction import AutomatonTables
 
-    return "abstraction" if AutomatonTables.from_task(task).buchi else "tubes"
+    return "abstraction" if AutomatonTables.from_task(task).buchi else "zonotopes"
 
 
 def _positive(x, flag: str):

@@ -69,10 +69,17 @@ class PolicyController:
     n_q, m : automaton states and acceptance sets (the observation's fixed part).
     member : which member (seed) of a batched actor.
     method : bound method of :func:`~ltlcert.verify.network_bounds.network_output_bounds`.
+    arithmetic : "float32" (default): the actor as the env and ``DDPG.act`` run it, on the
+        env's float32 observation; "float64": the same weights evaluated in float64 on the
+        float64 observation of the state (a different deployment of the trained policy,
+        whose rounding is 10⁹× smaller, so the certificates are tighter; its actions differ
+        from float32's by rounding only, but a chaotic trajectory may end differently).
     """
 
-    def __init__(self, actor, n_q: int, m: int, member: int = 0, method: str = "crown-ibp"):
-        self.net = ReluNetwork.from_batched(actor, member)
+    def __init__(self, actor, n_q: int, m: int, member: int = 0, method: str = "crown-ibp",
+                 arithmetic: str = "float32"):
+        self.net = ReluNetwork.from_batched(actor, member, arithmetic)
+        self.arithmetic = arithmetic
         self.actor = actor.sliced(member, member + 1)
         self.n_q, self.m, self.method = int(n_q), int(m), method
         expected = 4 + self.n_q + self.m
@@ -81,13 +88,17 @@ class PolicyController:
                               f"observation has {expected} (4 + {n_q} automaton states + "
                               f"{m} V bits): policy and config do not match")
 
+    def _observation_box(self, lo, hi, q, v):
+        return observation_box(lo, hi, _fixed_part(q, v, self.n_q, self.m),
+                               self.net.arithmetic.cast)
+
     def action_bounds(self, lo, hi, q, v):
-        olo, ohi = observation_box(lo, hi, _fixed_part(q, v, self.n_q, self.m))
+        olo, ohi = self._observation_box(lo, hi, q, v)
         point = bool((lo == hi).all())      # IBP is exact on points (up to rounding)
         return network_output_bounds(self.net, olo, ohi, "ibp" if point else self.method)
 
     def bounds_with_jacobian(self, lo, hi, q, v):
-        olo, ohi = observation_box(lo, hi, _fixed_part(q, v, self.n_q, self.m))
+        olo, ohi = self._observation_box(lo, hi, q, v)
         alo, ahi, jlo, jhi, err = network_bounds_with_jacobian(self.net, olo, ohi, self.method)
         # chain rule through the observation map: ∂(x, y, cos θ, sin θ)/∂(x, y, θ)
         clo, chi = icos(lo[:, 2], hi[:, 2])
@@ -100,6 +111,12 @@ class PolicyController:
         return alo, ahi, jac_lo, jac_hi, err
 
     def actions(self, obs, states, q, v):
+        if self.arithmetic == "float64":
+            s = np.asarray(states, dtype=np.float64)
+            o = np.concatenate([s[:, :2], np.cos(s[:, 2:3]), np.sin(s[:, 2:3]),
+                                _fixed_part(q, v, self.n_q, self.m)], axis=1)
+            with torch.no_grad():
+                return self.net.forward(torch.from_numpy(o)).numpy()
         with torch.no_grad():
             return self.actor(torch.from_numpy(np.ascontiguousarray(obs))[None])[0].double(
             ).numpy()

@@ -42,12 +42,33 @@ from ltlcert.errors import ConfigError
 from ltlcert.verify.intervals import icos, isin
 
 __all__ = ["ReluNetwork", "observation_box", "interval_bounds", "crown_bounds",
-           "rounding_margin", "network_output_bounds", "BOUND_METHODS"]
+           "rounding_margin", "network_output_bounds", "BOUND_METHODS", "ARITHMETICS"]
 
 BOUND_METHODS = ("ibp", "crown-ibp", "crown")
-_U32 = 2.0 ** -23          # see the module docstring, item 3
-_TANH_PAD = 1e-6
-_F32_ULP = 2.0 ** -23      # relative spacing of float32: a cast moves a value by ≤ half of it
+
+
+@dataclass(frozen=True)
+class Arithmetic:
+    """How a policy's network is evaluated, and the rounding its bounds must cover.
+
+    u : the unit of the forward-error bound γ(n) = n u/(1 − n u) (module docstring, item 3);
+    cast : relative widening of the observation for its conversion to this precision;
+    tanh_pad : absolute error allowed for the output tanh.
+    """
+
+    name: str
+    u: float
+    cast: float
+    tanh_pad: float
+
+
+#: float32: as the env and ``DDPG.act`` run the actor; u = 2⁻²³ is twice float32's unit
+#: roundoff, which also covers the float64 arithmetic of the bounds. float64: the same
+#: weights evaluated in float64 (``PolicyController(arithmetic="float64")``); u = 2⁻⁴⁹ is 16×
+#: float64's unit roundoff: the network's own rounding (1×) and that of the bound
+#: computation, which performs the same dot products on centres and radii (≤ 2×), with margin.
+ARITHMETICS = {"float32": Arithmetic("float32", 2.0 ** -23, 2.0 ** -23, 1e-6),
+               "float64": Arithmetic("float64", 2.0 ** -49, 2.0 ** -49, 1e-13)}
 
 
 @dataclass(frozen=True)
@@ -59,21 +80,28 @@ class ReluNetwork:
     weights : tuple of (in_k, out_k) float64 tensors
     biases : tuple of (out_k,) float64 tensors
     out_activation : "tanh" or None
+    arithmetic : the precision the network is evaluated in (:data:`ARITHMETICS`); the bounds
+        cover its rounding.
     """
 
     weights: tuple[torch.Tensor, ...]
     biases: tuple[torch.Tensor, ...]
     out_activation: str | None = "tanh"
+    arithmetic: Arithmetic = ARITHMETICS["float32"]
 
     @classmethod
-    def from_batched(cls, mlp, member: int = 0) -> "ReluNetwork":
-        """Member ``member`` of a :class:`~ltlcert.rl.networks.BatchedMLP` (copied to float64)."""
+    def from_batched(cls, mlp, member: int = 0, arithmetic: str = "float32") -> "ReluNetwork":
+        """Member ``member`` of a :class:`~ltlcert.rl.networks.BatchedMLP` (copied to float64),
+        evaluated in ``arithmetic`` ("float32" or "float64")."""
         if not 0 <= member < mlp.n_members:
             raise ConfigError(f"member {member} does not exist: the network has "
                               f"{mlp.n_members} member(s) (0 … {mlp.n_members - 1})")
+        if arithmetic not in ARITHMETICS:
+            raise ConfigError(f"unknown arithmetic {arithmetic!r}; choose one of "
+                              f"{tuple(ARITHMETICS)}")
         return cls(tuple(w[member].detach().double().clone() for w in mlp.weights),
                    tuple(b[member, 0].detach().double().clone() for b in mlp.biases),
-                   mlp.out_activation)
+                   mlp.out_activation, ARITHMETICS[arithmetic])
 
     @property
     def in_dim(self) -> int:
@@ -92,25 +120,26 @@ class ReluNetwork:
         return x.tanh() if self.out_activation == "tanh" else x
 
 
-def observation_box(lo: np.ndarray, hi: np.ndarray, fixed: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def observation_box(lo: np.ndarray, hi: np.ndarray, fixed: np.ndarray,
+                    cast: float = ARITHMETICS["float32"].cast) -> tuple[np.ndarray, np.ndarray]:
     """The observation interval of state boxes.
 
     Parameters
     ----------
     lo, hi : (N, 3) — the boxes [x] × [y] × [θ] (θ need not be wrapped: cos/sin are periodic).
     fixed : (N, F) — the constant part of the observation (one-hot q, V bits).
+    cast : relative widening for the conversion to the network's precision.
 
     Returns
     -------
-    (N, 4 + F) lower and upper observation bounds, widened for the float32 cast.
+    (N, 4 + F) lower and upper observation bounds, widened for the cast.
     """
     clo, chi = icos(lo[:, 2], hi[:, 2])
     slo, shi = isin(lo[:, 2], hi[:, 2])
     olo = np.concatenate([lo[:, :2], clo[:, None], slo[:, None]], axis=1)
     ohi = np.concatenate([hi[:, :2], chi[:, None], shi[:, None]], axis=1)
-    olo = olo - _F32_ULP * np.abs(olo)
-    ohi = ohi + _F32_ULP * np.abs(ohi)
+    olo = olo - cast * np.abs(olo)
+    ohi = ohi + cast * np.abs(ohi)
     f = np.asarray(fixed, dtype=np.float64)
     return np.concatenate([olo, f], axis=1), np.concatenate([ohi, f], axis=1)
 
@@ -202,7 +231,8 @@ def rounding_margin(net: ReluNetwork, lo: torch.Tensor, hi: torch.Tensor, pre: l
     err = torch.zeros_like(mag)
     for k, (w, b) in enumerate(zip(net.weights, net.biases)):
         n = w.shape[0] + 1
-        gamma = n * _U32 / (1 - n * _U32)
+        u = net.arithmetic.u
+        gamma = n * u / (1 - n * u)
         aw = w.abs()
         err = err @ aw + gamma * ((mag + err) @ aw + b.abs())
         mag = pre[k][1].clamp(min=0)
@@ -252,9 +282,10 @@ def _bounds(net: ReluNetwork, lo, hi, method: str, jacobian: bool) -> tuple[np.n
             e = rounding_margin(net, tl, th, pre)
             zl, zh = pre[-1][0] - e, pre[-1][1] + e
             if net.out_activation == "tanh":
-                zl = (zl.tanh() - _TANH_PAD).clamp(min=-1.0)
-                zh = (zh.tanh() + _TANH_PAD).clamp(max=1.0)
-                e = e + _TANH_PAD       # tanh is 1-Lipschitz
+                pad = net.arithmetic.tanh_pad
+                zl = (zl.tanh() - pad).clamp(min=-1.0)
+                zh = (zh.tanh() + pad).clamp(max=1.0)
+                e = e + pad             # tanh is 1-Lipschitz
             vals = [zl, zh]
             if jacobian:
                 mid, rad = jacobian_bounds(net, pre)

@@ -50,8 +50,12 @@ from ltlcert.errors import ConfigError
 from ltlcert.verify.abstraction import AutomatonTables, _step, box_letters, letter_box
 from ltlcert.verify.partition import Partition
 from ltlcert.verify.refine import Certificate, _refute, free_area
+from ltlcert.verify.zonotopes import zonotope_outcomes
 
-__all__ = ["tube_outcomes", "certify_tubes", "split_wide", "retile"]
+__all__ = ["tube_outcomes", "certify_tubes", "split_wide", "retile", "SET_KINDS"]
+
+#: How a tube holds its reachable set: a union of boxes, or one zonotope per branch.
+SET_KINDS = ("boxes", "zonotopes")
 
 
 def split_wide(lo: np.ndarray, hi: np.ndarray, width: np.ndarray, *tags: np.ndarray,
@@ -211,6 +215,7 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
                   max_boxes: int = 1000, max_depth: int = 12, batch: int = 250,
                   priority: np.ndarray | None = None, start_width=(0.04, 0.04, 0.04),
                   max_rounds: int | None = None, rest: bool = True,
+                  sets: str = "boxes", order: int = 20,
                   progress: Callable[[dict], None] | None = None) -> Certificate:
     """Certify ``controller`` on ``task``'s car by reach tubes (module docstring).
 
@@ -232,7 +237,8 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
     budget : seconds; a batch of owners starts only while time is left.
     max_width : (3,) widest piece of a tube (x, y, θ).
     max_boxes : pieces an owner's tube may hold at once before it is given up.
-    max_depth : no owner is halved more than this many times.
+    max_depth : no owner is halved more than this many times, or than the halvings that
+        bring a base box to ``start_width`` plus 3 where that is more (small start widths).
     batch : owners followed at once (one vectorised tube).
     priority : (n, 3) car states whose owners come first (None: phase 2 only, refining
         every failing owner).
@@ -240,6 +246,11 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
     max_rounds : halving rounds in phase 1 (None: the budget decides), so that tests do not
         depend on the machine's speed.
     rest : run phase 2 (with ``priority``).
+    sets : "boxes" (a union of boxes, :func:`tube_outcomes`) or "zonotopes" (one zonotope
+        per automaton branch, :func:`~ltlcert.verify.zonotopes.zonotope_outcomes`; network
+        policies only). With zonotopes ``max_boxes`` caps the branches of a tube and
+        ``max_width`` is not used.
+    order : zonotopes: generators kept after each step (+ 3 for the boxed rest).
     progress : called with each batch's summary.
     """
     t0 = time.perf_counter()
@@ -249,17 +260,26 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
     if tables.buchi:
         raise ConfigError("reach tubes certify co-safety formulas (an accepting sink); use "
                           "--engine abstraction for recurrence")
+    if sets not in SET_KINDS:
+        raise ConfigError(f"unknown set kind {sets!r}; choose one of {SET_KINDS}")
     bounds = task.workspace.bounds.as_tuple()
     live = np.flatnonzero(~tables.trap[:tables.n_s] & ~tables.sink[:tables.n_s])
     if tables.initial not in live:
         raise ConfigError("the initial automaton state is a trap or an accepting sink: "
                           "nothing to certify")
+    dyn = {"dt": task.dt, "integrator": task.integrator, "bounds": bounds}
+    if sets == "boxes":
+        dyn.update(max_width=np.asarray(max_width, dtype=float), max_boxes=int(max_boxes))
+    else:
+        dyn.update(order=int(order), max_pieces=int(max_boxes))
     st = _TubeState(controller, task, tables, live, Partition.grid(bounds, grid), horizon,
-                    {"dt": task.dt, "integrator": task.integrator, "bounds": bounds,
-                     "max_width": np.asarray(max_width, dtype=float),
-                     "max_boxes": int(max_boxes)}, t0, progress)
+                    dyn, t0, progress)
     pri = np.zeros((0, 3)) if priority is None else np.asarray(priority, dtype=float)
     if len(pri):
+        base = (np.asarray(bounds[1::2]) - np.asarray(bounds[::2])).tolist() + [2 * np.pi]
+        need = np.ceil(np.log2(np.asarray(base) / np.asarray(grid) /
+                               np.asarray(start_width, dtype=float))).clip(0).sum()
+        max_depth = max(int(max_depth), int(need) + 3)
         st.refine_to(pri, np.asarray(start_width, dtype=float), max_depth)
     rounds = 0
     while time.perf_counter() - t0 < budget:
@@ -280,9 +300,12 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
         st.follow(todo[np.argsort(-st.part.volume()[todo], kind="stable")], batch, budget,
                   rounds)
     cert = st.certificate()
-    cert.settings = {"engine": "tubes", "grid": list(grid), "horizon": horizon,
+    cert.settings = {"engine": "tubes" if sets == "boxes" else "zonotopes",
+                     "sets": sets, "grid": list(grid), "horizon": horizon,
                      "budget": budget, "max_width": [float(w) for w in max_width],
                      "max_boxes": int(max_boxes), "max_depth": max_depth,
+                     "start_width": [float(w) for w in start_width],
+                     **({"order": int(order)} if sets == "zonotopes" else {}),
                      "integrator": task.integrator, "dt": task.dt,
                      "mode": "co-safety (reach tubes)", "tubes_followed": st.followed,
                      "owners_tried": int(st.tried.sum()),
@@ -325,8 +348,13 @@ class _TubeState:
         """Follow ``owners`` in batches of at most ``batch`` owners and ~``batch`` · 20
         starting pieces, until the budget runs out (a batch cut short counts as not
         tried)."""
-        vol = np.prod(np.ceil((self.part.hi - self.part.lo) / self.dyn["max_width"]).clip(1),
-                      axis=1)
+        if "max_width" in self.dyn:     # boxes: the pieces an owner starts as
+            vol = np.prod(np.ceil((self.part.hi - self.part.lo) / self.dyn["max_width"]
+                                  ).clip(1), axis=1)
+            outcomes = tube_outcomes
+        else:                           # zonotopes: one per owner
+            vol = np.full(self.part.n_leaves, 20.0)
+            outcomes = zonotope_outcomes
         a = 0
         while a < len(owners):
             if time.perf_counter() - self.t0 >= budget:
@@ -340,7 +368,7 @@ class _TubeState:
                 self.refuted[check] = self._refute(check)
                 self.unchecked[check] = False
             ids = ids[~self.refuted[ids]]
-            ok, last, done = tube_outcomes(self.controller, self.tables, self.part.lo[ids],
+            ok, last, done = outcomes(self.controller, self.tables, self.part.lo[ids],
                                            self.part.hi[ids], self.horizon, **self.dyn,
                                            deadline=self.t0 + budget)
             if not done:

@@ -34,19 +34,40 @@ def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
     assert (tmp_path / "certify.json").exists() and (tmp_path / "certify.png").exists()
 
 
-def test_certify_tubes_is_the_default_for_co_safety(tiny_run, tmp_path, capsys):
+def test_certify_zonotopes_is_the_default_for_co_safety(tiny_run, tmp_path, capsys):
     capsys.readouterr()
     code = main(["certify", str(tiny_run), "--grid", "8x8x6", "--budget", "5",
                  "--horizon", "30", "--n-tight", "20", "--json", "--out-dir", str(tmp_path)])
     assert code == 0
     res = json.loads(capsys.readouterr().out)
-    assert res["engine"] == "tubes" and res["settings"]["engine"] == "tubes"
-    assert {"owners_tried", "owners_not_tried", "tubes_followed", "max_width"} <= set(
-        res["settings"])
+    assert res["engine"] == "zonotopes" and res["settings"]["sets"] == "zonotopes"
+    assert res["arithmetic"] == "float32" and res["settings"]["start_width"] == [1e-5] * 3
+    assert res["settings"]["order"] == 20 and res["settings"]["max_boxes"] == 32
     for row in res["starts"].values():      # the tiny policy fails: nothing is certified
         assert row["certified"] <= row["success"]
     assert set(res["starts"]) == {"eval6", "eval20"}
     assert (tmp_path / "certify.json").exists() and (tmp_path / "certify.png").exists()
+
+
+@pytest.mark.parametrize("arithmetic", ["float32", "float64"])
+def test_certify_box_tubes_and_arithmetic(tiny_run, tmp_path, capsys, arithmetic):
+    capsys.readouterr()
+    code = main(["certify", str(tiny_run), "--engine", "tubes", "--arithmetic", arithmetic,
+                 "--grid", "8x8x6", "--budget", "5", "--horizon", "30", "--n-tight", "20",
+                 "--json", "--out-dir", str(tmp_path)])
+    assert code == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["engine"] == "tubes" and res["settings"]["sets"] == "boxes"
+    assert res["arithmetic"] == arithmetic and res["settings"]["start_width"] == [0.04] * 3
+    assert {"owners_tried", "owners_not_tried", "tubes_followed", "max_width"} <= set(
+        res["settings"])
+    for row in res["starts"].values():
+        assert row["certified"] <= row["success"]
+
+
+def test_bad_order_is_named(tiny_run, tmp_path, capsys):
+    assert main(["certify", str(tiny_run), "--order", "0", "--out-dir", str(tmp_path)]) == 2
+    assert "--order" in capsys.readouterr().err
 
 
 def test_bad_tube_width_is_named(tiny_run, tmp_path, capsys):
