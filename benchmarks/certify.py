@@ -7,10 +7,13 @@ sets, against named peers, and the wall time of certifying one example-1 policy.
   Jacobian), vectorised vs a per-box loop;
 * a reach tube (``ltlcert.verify.tubes``: letters, mean-value step, cutting, re-tiling) in
   pieces × steps per second, against the bare closed-loop step it is built on;
+* the zonotope closed-loop step (``ltlcert.verify.zonotopes``: DeepZ through the actor,
+  mean-value car step, order reduction) in zonotopes per second, against the box
+  mean-value step on the same sets (the peer it replaces);
 * ``ltlcert certify``'s engine on a run directory, if one is given (``--run``).
 
-Usage: ``python benchmarks/certify.py [--boxes 4096] [--run RUN_DIR --engine tubes
---budget 600]``
+Usage: ``python benchmarks/certify.py [--boxes 4096] [--run RUN_DIR --engine zonotopes
+--arithmetic float64 --budget 600]``
 """
 
 from __future__ import annotations
@@ -51,7 +54,9 @@ def main() -> None:
     parser.add_argument("--grid", default="40x40x24")
     parser.add_argument("--hold", type=int, default=20)
     parser.add_argument("--budget", type=float, default=600.0)
-    parser.add_argument("--engine", choices=("tubes", "abstraction"), default="tubes")
+    parser.add_argument("--engine", choices=("zonotopes", "tubes", "abstraction"),
+                        default="zonotopes")
+    parser.add_argument("--arithmetic", choices=("float32", "float64"), default="float64")
     args = parser.parse_args()
     torch.set_num_threads(1)
     n, nl = args.boxes, args.loop_boxes
@@ -101,6 +106,9 @@ def main() -> None:
     step = rates["closed-loop step, mean-value (bounds + Jacobian + successor)"]
     print(f"reach tube: {tube:,.0f} pieces × steps/s, {tube / step:.2f}× the bare "
           "closed-loop step")
+    zono = _zonotope_rate(ctrl, lo, hi, fixed, dyn)
+    print(f"zonotope closed-loop step (order 20): {zono:,.0f} zonotopes/s, {zono / step:.2f}× "
+          "the box mean-value step")
     if args.run:
         from ltlcert.abstraction.grid import parse_grid
         from ltlcert.config import build_task, config_from_dict
@@ -122,6 +130,15 @@ def main() -> None:
                                   initial_states(task.workspace, 1000, seed + 1)])
             cert = certify_tubes(pc, task, grid=(gr.nx, gr.ny, gr.nt), horizon=600,
                                  budget=args.budget, priority=pri)
+        elif args.engine == "zonotopes":
+            seed = int(cfg.evaluation.seed)
+            pri = np.concatenate([initial_states(task.workspace, cfg.evaluation.n_initial, seed),
+                                  initial_states(task.workspace, 1000, seed + 1)])
+            pc = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc,
+                                  arithmetic=args.arithmetic)
+            cert = certify_tubes(pc, task, grid=(gr.nx, gr.ny, gr.nt), horizon=600,
+                                 budget=args.budget, priority=pri, sets="zonotopes",
+                                 start_width=(1e-5,) * 3, max_boxes=32, rest=False)
         else:
             cert = certify_controller(pc, task, grid=(gr.nx, gr.ny, gr.nt), hold=args.hold,
                                       horizon=600, budget=args.budget)
@@ -151,6 +168,14 @@ def _tube_rate(ctrl, n: int, steps: int = 20) -> float:
                   dt=0.1, integrator="rk4", bounds=(-5, 5, -5, 5), max_width=np.full(3, 0.05),
                   max_boxes=1000, trace=count)
     return seen[0] / (time.perf_counter() - t)
+
+
+def _zonotope_rate(ctrl, lo, hi, fixed, dyn) -> float:
+    """Zonotopes per second of one closed-loop step (the boxes as zonotopes, order 20)."""
+    from ltlcert.verify.zonotopes import box_zonotope, closed_loop_zonotope
+
+    c, G = box_zonotope(lo, hi, 23)
+    return _rate(lambda: closed_loop_zonotope(ctrl.net, fixed, c, G, order=20, **dyn), len(lo))
 
 
 if __name__ == "__main__":

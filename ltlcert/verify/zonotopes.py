@@ -13,16 +13,17 @@ One car step from a state zonotope Z (generators as rows, (N, K, 3)):
 
 1. **Observation** o = (x, y, cos θ, sin θ, one-hot q, V bits): x, y are affine; cos θ is
    replaced by its tangent at c_θ, cos c_θ − sin c_θ·(θ − c_θ), plus a new generator of size
-   r_θ²/2 (|cos''| ≤ 1 and |θ − c_θ| ≤ r_θ), likewise sin. The float32 cast of the observation
-   adds a generator of one ulp of the largest |o_i| on each entry (as
+   r_θ²/2 (|cos''| ≤ 1 and |θ − c_θ| ≤ r_θ), likewise sin. The cast of the observation to the
+   network's precision adds a generator of its relative error on each entry (as
    :func:`~ltlcert.verify.network_bounds.observation_box`).
 2. **Network** (DeepZ). A linear layer maps centre and generators exactly. A ReLU whose
    pre-activation range [l, u] (from the zonotope's hull) straddles 0 becomes λz + μ ± μ with
    λ = u/(u − l) and μ = max(−λl, u(1 − λ))/2 (relu(z) − λz ∈ [0, 2μ] on [l, u]); stable
-   ReLUs are exact. The float32 evaluation's rounding (:func:`~ltlcert.verify.network_bounds.
-   rounding_margin`, over the hulls) adds a generator per output. tanh on [l, u] becomes
-   λz + μ ± r with λ = min(tanh'(l), tanh'(u)) — tanh(z) − λz is then increasing on [l, u] —
-   plus 10⁻⁶ for float32's tanh. The env's clip of actions to [−1, 1] is
+   ReLUs are exact. The rounding of the network's evaluation in its precision
+   (:func:`~ltlcert.verify.network_bounds.rounding_margin`, over the hulls; float32 as the env
+   runs it, or float64, :data:`~ltlcert.verify.network_bounds.ARITHMETICS`) adds a generator
+   per output. tanh on [l, u] becomes λz + μ ± r with λ = min(tanh'(l), tanh'(u)) —
+   tanh(z) − λz is then increasing on [l, u] — plus the precision's tanh error. The env's clip of actions to [−1, 1] is
    min(max(a, −1), 1) = a − relu(a − 1) (then + relu(−1 − a)), each relu relaxed as above.
 3. **Car step** f(s, a) on the joint zonotope of (s, a), which shares the generators of s:
    mean-value form about a point p of its hull box B, f(z) = f(p) + J(ξ)(z − p) with ξ ∈ B,
@@ -40,10 +41,10 @@ One car step from a state zonotope Z (generators as rows, (N, K, 3)):
 
 Soundness: each of the four maps returns a zonotope that contains the image of every point
 of its input (the relaxations are enclosures over the input's hull, which contains the
-zonotope), so by induction on the step every state the float32 closed loop reaches lies in
-the zonotope. Float64 rounding of the zonotope arithmetic is covered as in
-:mod:`~ltlcert.verify.network_bounds` (its float32 margin is computed with twice float32's
-unit roundoff) and by :data:`~ltlcert.verify.intervals.PAD` plus a relative 10⁻¹² on the
+zonotope), so by induction on the step every state the closed loop reaches lies in the
+zonotope. Float64 rounding of the zonotope arithmetic is covered as in
+:mod:`~ltlcert.verify.network_bounds` (its margins are computed with a multiple of the unit
+roundoff) and by :data:`~ltlcert.verify.intervals.PAD` plus a relative 10⁻¹² on the
 step's linear part; every hull is widened by a relative 10⁻¹².
 
 The automaton is handled as in the box tubes, per zonotope and per letter its hull box can
@@ -161,16 +162,18 @@ def observation_zonotope(c: np.ndarray, G: np.ndarray, fixed: np.ndarray, cast: 
 
 def network_zonotope(net: ReluNetwork, c: np.ndarray, G: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
-    """The actions of the float32 network over input zonotopes (module docstring, item 2),
-    clipped to [−1, 1] as the env clips them. The first K generators stay the input's."""
+    """The actions of the network, evaluated in its precision, over input zonotopes (module
+    docstring, item 2), clipped to [−1, 1] as the env clips them. The first K generators
+    stay the input's."""
     lo, hi = hull(c, G)
     pre = []
     n_layers = len(net.weights)
-    for k, (w, b) in enumerate(zip(net.weights, net.biases)):
+    for layer, (w, b) in enumerate(zip(net.weights, net.biases)):
         w, b = w.numpy(), b.numpy()
-        c, G = c @ w + b, G @ w
+        n, k, d = G.shape       # one 2-D product: a 3-D @ 2-D matmul loops over N
+        c, G = c @ w + b, (G.reshape(n * k, d) @ w).reshape(n, k, -1)
         pre.append(hull(c, G))
-        if k < n_layers - 1:
+        if layer < n_layers - 1:
             c, G = _relu(c, G)
     with torch.no_grad():
         e = rounding_margin(net, torch.from_numpy(lo), torch.from_numpy(hi),

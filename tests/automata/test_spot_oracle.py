@@ -38,7 +38,9 @@ MIN_PROVEN = 0.95
 
 def _decide(formula: str) -> dict:
     """In the child: parse our HOA with Spot, then inclusion, then equivalence."""
-    aut = translate(formula)
+    # the work budget alone: the default wall-clock budget (8 s) made the test depend on
+    # the machine's load (a formula that takes 1 s of CPU took 9 s on 2 busy cores)
+    aut = translate(formula, max_seconds=None)
     hoa, hoa_eps = to_hoa(aut), to_hoa(aut, keep_epsilon=True)
     a = spot.automaton(hoa)
     a_eps = spot.automaton(hoa_eps)
