@@ -53,7 +53,8 @@ def run_label(quick: bool, steps: int, seeds: int, configs: int) -> str | None:
     if quick:
         return QUICK_LABEL
     if steps < 1_000_000 or seeds < 3 or configs < len(PAPER_SUCCESS):
-        return (f"REDUCED RUN — {steps:,} steps × {seeds} seed(s) × {configs} config(s); "
+        return (f"REDUCED RUN — {steps:,} steps, {seeds} seed(s) where a (config, method) "
+                f"has fewest, {configs} config(s); "
                 f"not the paper's budget (1,000,000 steps × ≥ 3 seeds × 4 configs)")
     return None
 

@@ -181,11 +181,11 @@ def test_label_counts_finished_seeds_not_planned_ones(tmp_path):
 
     plan = Plan(seeds=3)
     jobs = build_jobs(plan)
-    assert label().startswith("REDUCED RUN — 1,000,000 steps × 0")
+    assert label().startswith("REDUCED RUN — 1,000,000 steps, 0 seed(s) where")
     for j in jobs:
         if j.kind == "evaluate" and not j.id.endswith("/s2"):
             mark_done(tmp_path, j)
-    assert "× 2 seed(s) × 4 config(s)" in label()
+    assert "2 seed(s) where a (config, method) has fewest, 4 config(s)" in label()
     for j in jobs:
         if j.kind == "evaluate":
             mark_done(tmp_path, j)
