@@ -27,13 +27,10 @@ def certify_pistar(stem: str, budget: float, out: Path) -> dict:
     from ltlcert.certify.paper import AUDIT_HOLD, config_instance
     from ltlcert.certify.reward import shaped_reward
     from ltlcert.config import build_task, load_config
-    from ltlcert.outputs import atomic_write_json
     from ltlcert.reproduce.jobs import resolve_config
     from ltlcert.rl.ddpg import DDPGConfig
-    from ltlcert.verify.certificate import (certificate_summary, check_starts,
-                                            evaluation_sets, plot_certificate)
+    from ltlcert.verify.certificate import evaluation_sets, finish_certificate
     from ltlcert.verify.controllers import AbstractionController
-    from ltlcert.verify.steepness import local_gain
     from ltlcert.verify.tubes import certify_tubes
 
     cfg = load_config(resolve_config(stem))
@@ -50,17 +47,10 @@ def certify_pistar(stem: str, budget: float, out: Path) -> dict:
     cert = certify_tubes(ctrl, task, horizon=horizon, budget=budget,
                          priority=np.concatenate(list(sets.values())),
                          progress=lambda e: print(e, file=sys.stderr, flush=True))
-    starts = check_starts(cert, ctrl, task, sets, horizon)
-    res = certificate_summary(cert, starts, {"controller": "abstraction pi*",
-                                             "experiment": cfg.name, "engine": "tubes",
-                                             "grid": list(CROSSVAL_GRID), "hold": AUDIT_HOLD})
-    first = next(iter(sets))
-    res["local_gain"] = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
-    dest = out / f"pistar_{cfg.name}"
-    dest.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(dest / "certify.json", res, indent=1)
-    plot_certificate(cert, task, starts, sets, dest / "certify.png")
-    return res
+    return finish_certificate(cert, ctrl, task, sets, horizon, out / f"pistar_{cfg.name}",
+                              {"controller": "abstraction pi*", "experiment": cfg.name,
+                               "engine": "tubes", "grid": list(CROSSVAL_GRID),
+                               "hold": AUDIT_HOLD})
 
 
 def main(argv: list[str] | None = None) -> int:

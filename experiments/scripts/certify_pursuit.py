@@ -21,11 +21,8 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     from ltlcert.config import build_task, load_config
-    from ltlcert.outputs import atomic_write_json
-    from ltlcert.verify.certificate import (certificate_summary, check_starts,
-                                            evaluation_sets, plot_certificate)
+    from ltlcert.verify.certificate import evaluation_sets, finish_certificate
     from ltlcert.verify.controllers import PursuitController
-    from ltlcert.verify.steepness import local_gain
     from ltlcert.verify.tubes import certify_tubes
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -42,14 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     cert = certify_tubes(ctrl, task, horizon=horizon, budget=a.budget,
                          priority=np.concatenate(list(sets.values())),
                          progress=lambda e: print(e, file=sys.stderr, flush=True))
-    starts = check_starts(cert, ctrl, task, sets, horizon)
-    res = certificate_summary(cert, starts, {"controller": "pursuit a then b",
-                                             "experiment": cfg.name, "engine": "tubes"})
-    res["local_gain"] = {"set": "eval30", **local_gain(ctrl, task, sets["eval30"], horizon)}
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out / "certify.json", res, indent=1)
-    plot_certificate(cert, task, starts, sets, out / "certify.png")
+    res = finish_certificate(cert, ctrl, task, sets, horizon, Path(a.out),
+                             {"controller": "pursuit a then b", "experiment": cfg.name,
+                              "engine": "tubes"})
     for name, row in res["starts"].items():
         print(f"{name}: {row['success']}/{row['n']} succeed, {row['certified']} certified")
     print(f"{cert.settings['seconds']:.0f} s; certified volume "

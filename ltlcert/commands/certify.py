@@ -78,13 +78,11 @@ def register(subparsers) -> None:
 def run(args) -> int:
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.config import build_task, config_from_dict
-    from ltlcert.outputs import atomic_write_json, output_dir
+    from ltlcert.outputs import output_dir
     from ltlcert.rl.train import load_agent
-    from ltlcert.verify.certificate import (certificate_summary, check_starts,
-                                            evaluation_sets, plot_certificate)
+    from ltlcert.verify.certificate import evaluation_sets, finish_certificate
     from ltlcert.verify.controllers import PolicyController
     from ltlcert.verify.refine import certify_controller
-    from ltlcert.verify.steepness import local_gain
 
     import numpy as np
     import torch
@@ -134,17 +132,13 @@ def run(args) -> int:
     else:
         cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
                                   horizon=horizon, budget=args.budget, progress=progress)
-    starts = check_starts(cert, ctrl, task, sets, horizon)
-    res = certificate_summary(cert, starts, {
+    res = finish_certificate(cert, ctrl, task, sets, horizon, dest, {
         "run": str(src), "member": args.member, "method": args.method, "engine": engine,
         "arithmetic": args.arithmetic,
         "bounds": {"crown": "CROWN ∩ IBP", "crown-ibp": "CROWN-IBP ∩ IBP",
                    "ibp": "IBP"}[args.method],
         "experiment": cfg.name if hasattr(cfg, "name") else None})
-    first = next(iter(sets))
-    res["local_gain"] = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
-    res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))
-    res["figure"] = str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
+    first = res["local_gain"]["set"]
     if args.json:
         print(json.dumps(res))
     else:

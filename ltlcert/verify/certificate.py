@@ -4,7 +4,9 @@
 :class:`~ltlcert.errors.SoundnessError` if a start the certificate covers does not succeed —
 that would be a bug in the bounds, never a statistic. :func:`certificate_summary` is the
 JSON-ready result (settings, coverage overall and per heading, the start sets, the refinement
-history, versions and commit); :func:`plot_certificate` draws the heat maps.
+history, versions and commit); :func:`plot_certificate` draws the heat maps;
+:func:`finish_certificate` does all three after a certification, with the local gain, and
+writes ``certify.json`` and ``certify.png``.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from ltlcert.errors import SoundnessError
 from ltlcert.verify.controllers import simulate
 from ltlcert.verify.refine import Certificate
 
-__all__ = ["evaluation_sets", "check_starts", "certificate_summary", "plot_certificate"]
+__all__ = ["evaluation_sets", "check_starts", "certificate_summary", "plot_certificate",
+           "finish_certificate"]
 
 
 def evaluation_sets(cfg, task, n_tight: int = 1000) -> dict[str, np.ndarray]:
@@ -68,6 +71,27 @@ def certificate_summary(cert: Certificate, starts: dict[str, dict], extra: dict 
                            "failing_indices": np.flatnonzero(~row["success_mask"]).tolist()}
                        for k, row in starts.items()},
             "metadata": run_metadata()}
+
+
+def finish_certificate(cert: Certificate, controller, task, sets: dict[str, np.ndarray],
+                       horizon: int, dest, extra: dict | None = None) -> dict:
+    """What follows every certification: simulate every start (:func:`check_starts`, which
+    raises on a soundness bug), summarise, add the controller's local gain along the first
+    set's trajectories (:func:`~ltlcert.verify.steepness.local_gain`), and write
+    ``dest/certify.json`` and ``dest/certify.png``. Returns the summary, with the paths of both
+    files added ("json", "figure"; not in the file)."""
+    from ltlcert.outputs import atomic_write_json
+    from ltlcert.verify.steepness import local_gain
+
+    starts = check_starts(cert, controller, task, sets, horizon)
+    res = certificate_summary(cert, starts, extra)
+    first = next(iter(sets))
+    res["local_gain"] = {"set": first, **local_gain(controller, task, sets[first], horizon)}
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))
+    res["figure"] = str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
+    return res
 
 
 def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dict, path,
