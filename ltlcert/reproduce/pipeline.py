@@ -98,7 +98,8 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     if imported and log is not None:
         log(f"{imported} finished job(s) taken from {archive}")
     if not report_only:
-        rep = run_jobs(jobs if only is None else select_jobs(jobs, only), Path(work), backend=be, n_jobs=n_jobs, address=address,
+        todo = jobs if only is None else select_jobs(jobs, only)
+        rep = run_jobs(todo, Path(work), backend=be, n_jobs=n_jobs, address=address,
                        limit=limit, log=log)
     done = finished_ids(jobs, work)       # the markers are read once, here
     if report_only:

@@ -273,7 +273,7 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
     else:
         dyn.update(order=int(order), max_pieces=int(max_boxes))
     st = _TubeState(controller, task, tables, live, Partition.grid(bounds, grid), horizon,
-                    dyn, t0, progress)
+                    sets, dyn, t0, progress)
     pri = np.zeros((0, 3)) if priority is None else np.asarray(priority, dtype=float)
     if len(pri):
         base = (np.asarray(bounds[1::2]) - np.asarray(bounds[::2])).tolist() + [2 * np.pi]
@@ -318,9 +318,10 @@ class _TubeState:
     """The owners (a refined partition) and what is known of each: tried, certified (finite
     ``steps``), refuted by simulating its centre, halvings so far."""
 
-    def __init__(self, controller, task, tables, live, part, horizon, dyn, t0, progress):
+    def __init__(self, controller, task, tables, live, part, horizon, sets, dyn, t0,
+                 progress):
         self.controller, self.task, self.tables, self.live = controller, task, tables, live
-        self.part, self.horizon, self.dyn, self.t0 = part, horizon, dyn, t0
+        self.part, self.horizon, self.sets, self.dyn, self.t0 = part, horizon, sets, dyn, t0
         self.progress, self.history = progress, []
         self.followed = 0           # tubes followed to the end, over every round
         self.col = int(np.flatnonzero(live == tables.initial)[0])
@@ -348,7 +349,7 @@ class _TubeState:
         """Follow ``owners`` in batches of at most ``batch`` owners and ~``batch`` · 20
         starting pieces, until the budget runs out (a batch cut short counts as not
         tried)."""
-        if "max_width" in self.dyn:     # boxes: the pieces an owner starts as
+        if self.sets == "boxes":        # the pieces an owner starts as
             vol = np.prod(np.ceil((self.part.hi - self.part.lo) / self.dyn["max_width"]
                                   ).clip(1), axis=1)
             outcomes = tube_outcomes
@@ -369,8 +370,8 @@ class _TubeState:
                 self.unchecked[check] = False
             ids = ids[~self.refuted[ids]]
             ok, last, done = outcomes(self.controller, self.tables, self.part.lo[ids],
-                                           self.part.hi[ids], self.horizon, **self.dyn,
-                                           deadline=self.t0 + budget)
+                                      self.part.hi[ids], self.horizon, **self.dyn,
+                                      deadline=self.t0 + budget)
             if not done:
                 return
             self.steps[ids] = np.where(ok, last, np.inf)

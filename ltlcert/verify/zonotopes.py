@@ -60,8 +60,10 @@ from typing import Callable
 import numpy as np
 import torch
 
+from ltlcert.envs.car import _bounds_tuple
 from ltlcert.errors import ConfigError
 from ltlcert.verify.abstraction import AutomatonTables, box_letters
+from ltlcert.verify.controllers import _fixed_part
 from ltlcert.verify.intervals import PAD
 from ltlcert.verify.network_bounds import ReluNetwork, rounding_margin
 from ltlcert.verify.successors import step_jacobians, successor_box
@@ -97,26 +99,29 @@ def _with_diag(G: np.ndarray, e: np.ndarray, cols: np.ndarray | None = None) -> 
     return np.concatenate([G, E], axis=1)
 
 
-def _relu(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """DeepZ's ReLU on every dimension (module docstring, item 2)."""
-    l, u = hull(c, G)
+def _relaxation(l: np.ndarray, u: np.ndarray):
+    """DeepZ's ReLU over pre-activation bounds [l, u]: relu(z) ∈ λz + μ ± μ. Returns λ, μ
+    and which entries are unstable (l < 0 < u; elsewhere μ = 0 and the map is exact)."""
     active, unstable = l >= 0, (l < 0) & (u > 0)
     lam = np.where(active, 1.0, np.where(unstable, u / np.where(unstable, u - l, 1.0), 0.0))
     mu = np.where(unstable, 0.5 * np.maximum(-lam * l, u * (1 - lam)) * (1 + _REL), 0.0)
+    return lam, mu, unstable
+
+
+def _relu(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """DeepZ's ReLU on every dimension (module docstring, item 2)."""
+    lam, mu, unstable = _relaxation(*hull(c, G))
     c, G = lam * c + mu, G * lam[:, None, :]
     return c, _with_diag(G, mu, np.flatnonzero(unstable.any(axis=0)))
 
 
 def _relu_dim(c, G, d: int, shift: np.ndarray, sign: float):
-    """relu(sign·(z_d − shift)) relaxed on dimension d: returns λ, centre offset and the
-    new generator's size (λ(sign·(z_d − shift)) + μ ± μ)."""
+    """relu(sign·(z_d − shift)) relaxed on dimension d: returns λ and the new generator's
+    size μ (λ(sign·(z_d − shift)) + μ ± μ)."""
     zc = sign * (c[:, d] - shift)
     r = np.abs(G[:, :, d]).sum(axis=1) * (1 + _REL) + 4e-16 * np.abs(c[:, d])
-    l, u = zc - r, zc + r
-    active, unstable = l >= 0, (l < 0) & (u > 0)
-    lam = np.where(active, 1.0, np.where(unstable, u / np.where(unstable, u - l, 1.0), 0.0))
-    mu = np.where(unstable, 0.5 * np.maximum(-lam * l, u * (1 - lam)) * (1 + _REL), 0.0)
-    return lam, zc, mu
+    lam, mu, _ = _relaxation(zc - r, zc + r)
+    return lam, mu
 
 
 def _clip_dim(c: np.ndarray, G: np.ndarray, d: int, lo: float, hi: float):
@@ -125,7 +130,7 @@ def _clip_dim(c: np.ndarray, G: np.ndarray, d: int, lo: float, hi: float):
         l, u = hull(c[:, d:d + 1], G[:, :, d:d + 1])
         if not ((u[:, 0] > hi) if sign > 0 else (l[:, 0] < lo)).any():
             continue
-        lam, _, mu = _relu_dim(c, G, d, np.full(len(c), shift), sign)
+        lam, mu = _relu_dim(c, G, d, np.full(len(c), shift), sign)
         # z − sign·relu(sign(z − shift)) = (1 − λ) z + λ·shift − sign·μ ± μ
         c = c.copy()
         G = G.copy()
@@ -221,15 +226,9 @@ def step_zonotope(c: np.ndarray, G: np.ndarray, ca: np.ndarray, Ga: np.ndarray, 
            + _REL * np.einsum("nij,nj->ni", np.abs(J0), rz) + PAD)
     c2 = 0.5 * (flo + fhi) + lin
     G2 = _with_diag(np.einsum("nkj,nij->nki", gj, J0), rem * (1 + _REL))
-    xmin, xmax, ymin, ymax = _bounds(bounds)
+    xmin, xmax, ymin, ymax = _bounds_tuple(bounds)
     c2, G2 = _clip_dim(c2, G2, 0, xmin, xmax)
     return _clip_dim(c2, G2, 1, ymin, ymax)
-
-
-def _bounds(bounds) -> tuple[float, float, float, float]:
-    from ltlcert.envs.car import _bounds_tuple
-
-    return _bounds_tuple(bounds)
 
 
 def reduce_order(G: np.ndarray, order: int) -> np.ndarray:
@@ -276,8 +275,6 @@ def zonotope_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: n
     if not isinstance(net, ReluNetwork):
         raise ConfigError("zonotope tubes need a network policy (PolicyController); use the "
                           "box tubes (--engine tubes) for other controllers")
-    from ltlcert.verify.controllers import _fixed_part
-
     n = len(lo)
     dead = np.zeros(n, dtype=bool)
     steps = np.zeros(n, dtype=np.int64)
