@@ -1,7 +1,8 @@
 """``ltlcert evaluate``: success rate of a trained run from fixed initial states.
 
     ltlcert evaluate RUN_OR_POLICY [--initial-states N] [--state-seed S] [--horizon H]
-                     [--records] [--json] [--out FILE] [--no-write]
+                     [--arithmetic float32|float64] [--records] [--json] [--out FILE]
+                     [--no-write]
 
 RUN_OR_POLICY is a run directory of ltlcert train or a committed policy (a directory with
 policy.npz and config.json, e.g. experiments/results/archive/runs/RUN). Each seed of the run
@@ -16,6 +17,10 @@ step, trapped, final automaton state), which is what the archive of a reproducti
 RUN_DIR/evaluation.json for a run directory (not with --no-write; writing takes the
 run directory's lock, so while the run is being trained use --no-write); a committed policy
 is never written into (use --out).
+
+--arithmetic float64 runs the same weights in float64 on the float64 observation: the
+controller that ltlcert certify --arithmetic float64 certifies (its successes are those that
+certify simulates). The default, float32, is the env's and the committed records'.
 """
 
 from __future__ import annotations
@@ -44,6 +49,9 @@ def register(subparsers) -> None:
                         "directory, nothing for a committed policy)")
     p.add_argument("--horizon", type=int, default=None, help="closed-loop steps "
                    "(default: evaluation.horizon)")
+    p.add_argument("--arithmetic", choices=("float32", "float64"), default="float32",
+                   help="precision of the actor: float32 as the env runs it (default), or "
+                        "float64, the controller that certify --arithmetic float64 certifies")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--no-write", action="store_true",
                    help="do not write RUN_DIR/evaluation.json (and take no lock: works while "
@@ -86,11 +94,11 @@ def _evaluate(args) -> int:
     states = initial_states(task.workspace, n, state_seed)
     # Member by member, as reproduce's evaluation jobs do, so the records are theirs exactly.
     res = EvalResult.stack([evaluate(agent.member(k), task, states=states, horizon=h,
-                                     seeds=[meta["seed"] + k])
+                                     seeds=[meta["seed"] + k], arithmetic=args.arithmetic)
                             for k in range(agent.n_members)])
     out = with_schema("evaluation", {"run_dir": str(args.run_dir), "method": meta["method"],
                                      "steps": meta["steps"], "state_seed": state_seed,
-                                     **res.summary()})
+                                     "arithmetic": args.arithmetic, **res.summary()})
     if args.records:
         out["records"] = [{"seed": s, **r} for s, r in zip(res.seeds, res.records())]
     run_dir = Path(args.run_dir)

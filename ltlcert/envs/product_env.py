@@ -279,9 +279,15 @@ class ProductEnv:
                                np.sin(state[:, 2:3]).astype(np.float32),
                                self._eye[q], self._vbits[v]], axis=1)
 
-    def observe(self) -> np.ndarray:
-        """The current observations, (N, obs_dim) float32."""
-        return self._obs(self.state, self.q, self.v)
+    def observe(self, dtype=np.float32) -> np.ndarray:
+        """The current observations, (N, obs_dim): float32 as the agent sees them, or float64
+        (built from the float64 state without any float32 rounding; the observation of a
+        policy evaluated in float64, ``ltlcert evaluate --arithmetic float64``)."""
+        if np.dtype(dtype) == np.float32:
+            return self._obs(self.state, self.q, self.v)
+        s = self.state
+        return np.concatenate([s[:, :2], np.cos(s[:, 2:3]), np.sin(s[:, 2:3]),
+                               self._eye[self.q], self._vbits[self.v]], axis=1).astype(dtype)
 
     # -- reset ------------------------------------------------------------------------------
     def _sample_starts(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

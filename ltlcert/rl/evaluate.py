@@ -21,7 +21,7 @@ The rate comes with a 95% Clopper–Pearson interval (exact binomial; Clopper & 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -122,9 +122,40 @@ class EvalResult:
                            "ci_high": hi}, "confidence": 1 - alpha}
 
 
-def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | None = None
-            ) -> dict[str, np.ndarray]:
+ARITHMETICS = ("float32", "float64")
+
+
+def _float64_actor(actor) -> Callable[[np.ndarray, int], np.ndarray]:
+    """The actor's weights evaluated in float64, member by member: (S·n, obs_dim) float64
+    observations → (S·n, act_dim) actions. The same operations as
+    ``ltlcert.verify.network_bounds.ReluNetwork.forward``, so these are the actions that
+    ``ltlcert certify --arithmetic float64`` certifies and simulates."""
+    layers = [[(w[k].detach().double(), b[k, 0].detach().double())
+               for w, b in zip(actor.weights, actor.biases)] for k in range(actor.n_members)]
+    tanh = actor.out_activation == "tanh"
+
+    def act(obs: np.ndarray, n: int) -> np.ndarray:
+        out = []
+        with torch.no_grad():
+            for k, member in enumerate(layers):
+                x = torch.from_numpy(obs[k * n:(k + 1) * n])
+                for i, (w, b) in enumerate(member):
+                    x = x @ w + b
+                    if i < len(member) - 1:
+                        x = x.relu()
+                out.append((x.tanh() if tanh else x).numpy())
+        return np.concatenate(out)
+    return act
+
+
+def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | None = None,
+            arithmetic: str = "float32") -> dict[str, np.ndarray]:
     """Run every member from every state of ``states`` (n, 3) for ``horizon`` steps.
+
+    ``arithmetic`` is that of the actor: "float32" as the env and ``DDPG.act`` run it, or
+    "float64", the same weights on the float64 observation (the controller that
+    ``ltlcert certify --arithmetic float64`` certifies). ε-jumps are ranked by the critic in
+    float32 either way.
 
     Returns arrays with leading dims (S, n): ``states`` (…, H+1, 3), ``q`` (…, H+1),
     ``hits`` (…, H, m) — edge of F_i taken at step t —, ``trap`` (…, H), ``accepting`` (…, H).
@@ -132,6 +163,9 @@ def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | No
     """
     from ltlcert.envs.product_env import ProductEnv
 
+    if arithmetic not in ARITHMETICS:
+        raise ConfigError(f"unknown arithmetic {arithmetic!r}; choose one of {ARITHMETICS}")
+    act64 = _float64_actor(agent.actor) if arithmetic == "float64" else None
     S, n = agent.n_members, len(states)
     env = ProductEnv(task, S * n, q_init="fixed", max_steps=horizon, auto_reset=False)
     q0 = task.ldba.initial if q0 is None else q0
@@ -150,7 +184,10 @@ def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | No
         if len(idx):
             obs = env.apply_epsilon(idx, tgt)
         q_before = env.q
-        a = agent.act(torch.from_numpy(obs).view(S, n, -1)).reshape(S * n, -1).numpy()
+        if act64 is None:
+            a = agent.act(torch.from_numpy(obs).view(S, n, -1)).reshape(S * n, -1).numpy()
+        else:
+            a = act64(env.observe(np.float64), n)
         if not np.isfinite(a).all():
             raise TrainingError("the policy produced non-finite actions; the checkpoint is "
                                 "unusable (training diverged)")
@@ -182,7 +219,8 @@ def success_criterion(hits: np.ndarray, trap: np.ndarray) -> np.ndarray:
 
 
 def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed: int = 0,
-             states: np.ndarray | None = None, seeds: list[int] | None = None) -> EvalResult:
+             states: np.ndarray | None = None, seeds: list[int] | None = None,
+             arithmetic: str = "float32") -> EvalResult:
     """Success of every member of ``agent`` from a fixed set of initial states.
 
     Parameters
@@ -193,6 +231,7 @@ def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed
         ``states`` (n, 3) is given.
     horizon : closed-loop steps H (the success criterion is in the module docstring).
     seeds : labels of the members for reports (default 0..S−1).
+    arithmetic : of the actor, "float32" (the env's) or "float64" (see :func:`rollout`).
 
     Returns
     -------
@@ -204,7 +243,7 @@ def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed
         raise ConfigError(f"evaluation horizon must be ≥ 2, got {horizon}")
     if states is None:
         states = initial_states(task.workspace, n_initial, seed)
-    r = rollout(agent, task, states, horizon)
+    r = rollout(agent, task, states, horizon, arithmetic=arithmetic)
     trapped = r["trap"].any(axis=2)
     acc = r["accepting"]
     first = np.where(acc.any(axis=2), acc.argmax(axis=2), -1)

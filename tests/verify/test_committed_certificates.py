@@ -74,3 +74,54 @@ def test_certify_table_is_regenerated_from_the_committed_certificates(tmp_path):
     script.write_table(script.collect(ARCHIVE, CERTIFY), tmp_path)
     for name in ("table.md", "table.json"):
         assert (tmp_path / name).read_bytes() == (CERTIFY / name).read_bytes(), name
+
+
+def _float64_success(run: str, member: int, n: int, state_seed_offset: int) -> list[int]:
+    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.envs import initial_states
+    from ltlcert.rl.evaluate import evaluate
+    from ltlcert.rl.train import load_agent
+
+    agent, meta = load_agent(ARCHIVE / "runs" / run)
+    cfg = config_from_dict(meta["experiment"])
+    task = build_task(cfg)
+    states = initial_states(task.workspace, n, cfg.evaluation.seed + state_seed_offset)
+    res = evaluate(agent.member(member), task, states=states, horizon=cfg.evaluation.horizon,
+                   arithmetic="float64")
+    return res.success[0].astype(int).tolist()
+
+
+@pytest.mark.parametrize("run, member", _members())
+def test_float64_evaluation_is_the_certified_controller(run, member):
+    """``ltlcert evaluate --arithmetic float64`` (``ltlcert.rl.evaluate``) simulates the
+    controller that the float64 certificate is about: on the 30 states its failures are the
+    certificate's own simulation's (``ltlcert.verify.controllers.simulate``), start by start."""
+    cert = json.loads((CERTIFY / run / f"member{member}" / "zonotopes-float64" /
+                       "certify.json").read_text())
+    success = _float64_success(run, member, 30, 0)
+    assert [i for i, ok in enumerate(success) if not ok] == sorted(
+        cert["starts"]["eval30"]["failing_indices"])
+
+
+def test_float64_evaluation_on_the_large_set_of_example1():
+    """The same on the 1,000 states, for example 1's seed 0 (938 successes in float64, 940 in
+    float32: the arithmetics really differ there)."""
+    run = "example1-uniform-s0-e084aa10"
+    cert = json.loads((CERTIFY / run / "member0" / "zonotopes-float64" / "certify.json"
+                       ).read_text())
+    success = _float64_success(run, 0, 1000, 1)
+    assert sum(success) == cert["starts"]["eval1000"]["success"] == 938
+    assert [i for i, ok in enumerate(success) if not ok] == sorted(
+        cert["starts"]["eval1000"]["failing_indices"])
+
+
+def test_cli_evaluate_takes_the_arithmetic(capsys):
+    from ltlcert.cli import main
+
+    run = ARCHIVE / "runs" / "example1-uniform-s0-e084aa10"
+    assert main(["evaluate", str(run), "--arithmetic", "float64", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["arithmetic"] == "float64" and out["members"][0]["successes"] == 28
+    with pytest.raises(SystemExit) as bad:
+        main(["evaluate", str(run), "--arithmetic", "float16"])
+    assert bad.value.code == 2
