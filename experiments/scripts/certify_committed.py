@@ -2,7 +2,7 @@
 
     python experiments/scripts/certify_committed.py [--archive DIR] [--out DIR]
            [--budget SECONDS] [--engine zonotopes|tubes|abstraction|auto]
-           [--arithmetic float32,float64] [--only SUBSTRING]
+           [--arithmetic float32,float64] [--only SUBSTRING ...]
 
 For each policy directory under ``ARCHIVE/runs``, each of its members (seeds) and each
 arithmetic, runs ``ltlcert certify POLICY --member K --engine E --arithmetic A --budget B
@@ -25,11 +25,11 @@ from pathlib import Path
 
 
 def certify_all(archive: Path, out: Path, budget: float, engine: str,
-                arithmetics: list[str], only: str | None) -> None:
+                arithmetics: list[str], only: list[str] | None) -> None:
     from ltlcert.cli import main
 
     for run in sorted(p for p in (archive / "runs").iterdir() if p.is_dir()):
-        if only and only not in run.name:
+        if only and not any(part in run.name for part in only):
             continue
         cfg = json.loads((run / "config.json").read_text())
         for k in range(cfg.get("n_seeds", 1)):
@@ -103,7 +103,10 @@ def main(argv: list[str] | None = None) -> int:
                     choices=("auto", "zonotopes", "tubes", "abstraction"))
     ap.add_argument("--arithmetic", default="float32,float64",
                     help="comma-separated: float32 (as the env runs the policy), float64")
-    ap.add_argument("--only", default=None, help="certify only runs whose name contains this")
+    ap.add_argument("--only", action="append", default=None,
+                    help="certify only runs whose name contains this (repeatable: any of them; "
+                         "certify new runs in one invocation, since a second one would see "
+                         "the first's table.md modified and record git_dirty)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     certify_all(Path(a.archive), out, a.budget, a.engine, a.arithmetic.split(","), a.only)
