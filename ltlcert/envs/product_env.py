@@ -273,21 +273,20 @@ class ProductEnv:
                         r_g=t.r_g, r_n=t.r_n, shaping=t.shaping, top=self._top)
         return np.where(self._trap[q], 0.0, phi)
 
-    def _obs(self, state: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.concatenate([state[:, :2].astype(np.float32),
-                               np.cos(state[:, 2:3]).astype(np.float32),
-                               np.sin(state[:, 2:3]).astype(np.float32),
-                               self._eye[q], self._vbits[v]], axis=1)
+    def _obs(self, state: np.ndarray, q: np.ndarray, v: np.ndarray, dtype=np.float32
+             ) -> np.ndarray:
+        # The one-hot q and V bits are exact in any precision; only x, y, cos, sin round.
+        return np.concatenate([state[:, :2].astype(dtype),
+                               np.cos(state[:, 2:3]).astype(dtype),
+                               np.sin(state[:, 2:3]).astype(dtype),
+                               self._eye[q].astype(dtype, copy=False),
+                               self._vbits[v].astype(dtype, copy=False)], axis=1)
 
     def observe(self, dtype=np.float32) -> np.ndarray:
         """The current observations, (N, obs_dim): float32 as the agent sees them, or float64
         (built from the float64 state without any float32 rounding; the observation of a
         policy evaluated in float64, ``ltlcert evaluate --arithmetic float64``)."""
-        if np.dtype(dtype) == np.float32:
-            return self._obs(self.state, self.q, self.v)
-        s = self.state
-        return np.concatenate([s[:, :2], np.cos(s[:, 2:3]), np.sin(s[:, 2:3]),
-                               self._eye[self.q], self._vbits[self.v]], axis=1).astype(dtype)
+        return self._obs(self.state, self.q, self.v, dtype)
 
     # -- reset ------------------------------------------------------------------------------
     def _sample_starts(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 from pathlib import Path
@@ -31,6 +32,7 @@ def _script():
     return mod
 
 
+@functools.cache
 def _records() -> dict[tuple[str, int], dict]:
     """(run, member) → the committed evaluation record of that seed."""
     out = {}
