@@ -22,16 +22,17 @@ is one fused kernel call per network; both are checked against ``torch.autograd`
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Iterator, Mapping, NamedTuple
 
 import numpy as np
 import torch
 
-from ltlcert.errors import ConfigError
+from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl.networks import BatchedMLP
 
 __all__ = ["DDPGConfig", "DDPG", "FlatAdam", "ExplorationNoise", "Batch", "MAX_HIDDEN"]
@@ -93,6 +94,17 @@ class DDPGConfig:
     threads: int = 1
     """torch intra-op threads. 1 by default: on 2 shared cores a second OpenMP thread that
     waits for a busy core costs far more than it gains (measured: up to 30× slower)."""
+    flush_denormals: bool = False
+    """Run every update with the CPU's flush-to-zero / denormals-are-zero mode
+    (``torch.set_flush_denormal``). The critic's L2 weight decay drives the weights of units
+    that get no gradient towards 0 through the float32 denormal range (< 1.2·10⁻³⁸), where
+    x86 multiplies are ~100× slower: at 1M steps two thirds of the critic's weights are
+    denormal, and a training step costs ~3.7× what it costs with them flushed (README,
+    "DDPG"). Flushing changes numbers only below 1.2·10⁻³⁸, but it changes bits, so the
+    default stays off: the committed runs were trained without it and replay bit for bit.
+    The mode is per CPU thread and torch's worker threads do not inherit it, so it needs
+    ``threads = 1``. Written to ``config.json`` only when on (run names of older runs
+    stay valid)."""
 
     def __post_init__(self) -> None:
         _check_positive(self, ("tau", "actor_lr", "critic_lr", "noise_sigma", "ou_dt",
@@ -116,6 +128,10 @@ class DDPGConfig:
         if self.noise not in ("ou", "gaussian", "none"):
             raise ConfigError(f"ddpg.noise must be 'ou', 'gaussian' or 'none', "
                               f"got {self.noise!r}")
+        if self.flush_denormals and self.threads != 1:
+            raise ConfigError(f"ddpg.flush_denormals needs ddpg.threads = 1, got "
+                              f"{self.threads}: the flush mode is per CPU thread and torch's "
+                              f"worker threads do not inherit it")
         if not self.hidden or any(not 1 <= h <= MAX_HIDDEN for h in self.hidden):
             raise ConfigError(f"ddpg.hidden must be a non-empty list of widths in "
                               f"[1, {MAX_HIDDEN}], got {list(self.hidden)}")
@@ -137,9 +153,12 @@ class DDPGConfig:
         return cls(**{k: _coerce(f"ddpg.{k}", v, hints[k]) for k, v in d.items()})
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict (``hidden`` as a list)."""
+        """Plain JSON-able dict (``hidden`` as a list). ``flush_denormals`` appears only when
+        on: it came later, and the run names of ``ltlcert reproduce`` hash this dict."""
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
+        if not self.flush_denormals:
+            del d["flush_denormals"]
         return d
 
 
@@ -150,6 +169,8 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     if hint is int and isinstance(value, int) and not isinstance(value, bool):
         return value
     if hint is str and isinstance(value, str):
+        return value
+    if hint is bool and isinstance(value, bool):
         return value
     if typing.get_origin(hint) is tuple and isinstance(value, (list, tuple)) and all(
             isinstance(v, int) and not isinstance(v, bool) for v in value):
@@ -173,6 +194,19 @@ def _check_positive(cfg: DDPGConfig, keys: tuple[str, ...], allow_zero=()) -> No
         if not (math.isfinite(v) and (v > 0 or (v == 0 and key in allow_zero))):
             raise ConfigError(f"ddpg.{key} must be {'≥' if key in allow_zero else '>'} 0 "
                               f"and finite, got {v}")
+
+
+@contextlib.contextmanager
+def flushing_denormals() -> Iterator[None]:
+    """Flush-to-zero and denormals-are-zero on for the calling thread, off again on exit
+    (torch has no getter for the mode, so "again" means torch's default, off)."""
+    if not torch.set_flush_denormal(True):
+        raise TrainingError("ddpg.flush_denormals: this CPU has no flush-to-zero mode "
+                            "(torch.set_flush_denormal returned False); set it to false")
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
 
 
 class Batch(NamedTuple):
@@ -339,7 +373,9 @@ class DDPG:
 
     @torch.inference_mode()
     def update(self, batch: Batch, metrics: bool = True) -> dict[str, torch.Tensor]:
-        """One DDPG update of every member (Algorithm 2, lines 15–18).
+        """One DDPG update of every member (Algorithm 2, lines 15–18). With
+        ``cfg.flush_denormals`` it runs in flush-to-zero mode, and only it: acting and
+        evaluation keep IEEE arithmetic.
 
         Parameters
         ----------
@@ -355,6 +391,13 @@ class DDPG:
         critic's without the L2 term). Not synchronised to Python floats, so the caller
         decides when to pay for ``.item()``.
         """
+        if not self.cfg.flush_denormals:
+            return self._update(batch, metrics)
+        with flushing_denormals():
+            return self._update(batch, metrics)
+
+    def _update(self, batch: Batch, metrics: bool) -> dict[str, torch.Tensor]:
+        """The update itself (the IEEE or flushed arithmetic is the caller's)."""
         S, n = self.n_members, batch.obs.shape[1]
         # One actor pass: online members on s (for the actor loss, before any update),
         # target members on s' (for y).
