@@ -41,6 +41,7 @@ SCHEMAS = {
     "summary": 1,         # ltlcert reproduce: summary.json
     "reproduce_run": 1,   # ltlcert reproduce: run.json
     "counterexample": 1,  # python -m ltlcert.certify.search: ce<k>.json
+    "comparison": 1,      # ltlcert compare: comparison.json
 }
 
 #: The lock file of an output directory (see :func:`locked_dir`).

@@ -21,7 +21,8 @@ import numpy as np
 from scipy import stats
 
 __all__ = ["clopper_pearson", "wilson", "newcombe_difference", "welch_difference", "mean_std",
-           "mann_whitney_greater", "t_greater_than", "binomial_greater_than"]
+           "mann_whitney_greater", "mann_whitney_two_sided", "t_greater_than",
+           "binomial_greater_than"]
 
 
 def clopper_pearson(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
@@ -85,12 +86,22 @@ def mann_whitney_greater(x, y) -> float | None:
     ``y`` (H1: P(X > Y) > 1/2), exact where scipy can be (no ties, small n), else the normal
     approximation with tie correction; None with fewer than 2 seeds a side. With 6 seeds a
     side the smallest attainable p is 1/924 ≈ 0.0011."""
+    return _mann_whitney(x, y, "greater")
+
+
+def mann_whitney_two_sided(x, y) -> float | None:
+    """Two-sided p-value of the same test (H1: P(X > Y) ≠ 1/2), for comparisons without a
+    direction fixed in advance (``ltlcert compare``)."""
+    return _mann_whitney(x, y, "two-sided")
+
+
+def _mann_whitney(x, y, alternative: str) -> float | None:
     x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
     if x.size < 2 or y.size < 2:
         return None
     if np.all(x == x[0]) and np.all(y == x[0]):
         return 1.0    # identical samples: no evidence either way (scipy would divide by 0)
-    return float(stats.mannwhitneyu(x, y, alternative="greater", method="auto").pvalue)
+    return float(stats.mannwhitneyu(x, y, alternative=alternative, method="auto").pvalue)
 
 
 def t_greater_than(x, value: float) -> float | None:
