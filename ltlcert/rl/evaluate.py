@@ -30,6 +30,7 @@ from scipy.stats import beta
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl.ddpg import DDPG
 from ltlcert.rl.epsilon import choose_epsilon_jumps
+from ltlcert.rl.networks import dense_forward
 
 __all__ = ["evaluate", "EvalResult", "clopper_pearson", "rollout", "success_criterion"]
 
@@ -127,24 +128,18 @@ ARITHMETICS = ("float32", "float64")
 
 def _float64_actor(actor) -> Callable[[np.ndarray, int], np.ndarray]:
     """The actor's weights evaluated in float64, member by member: (S·n, obs_dim) float64
-    observations → (S·n, act_dim) actions. The same operations as
+    observations → (S·n, act_dim) actions, through the same
+    :func:`~ltlcert.rl.networks.dense_forward` as
     ``ltlcert.verify.network_bounds.ReluNetwork.forward``, so these are the actions that
     ``ltlcert certify --arithmetic float64`` certifies and simulates."""
-    layers = [[(w[k].detach().double(), b[k, 0].detach().double())
-               for w, b in zip(actor.weights, actor.biases)] for k in range(actor.n_members)]
-    tanh = actor.out_activation == "tanh"
+    members = [actor.member_float64(k) for k in range(actor.n_members)]
 
     def act(obs: np.ndarray, n: int) -> np.ndarray:
-        out = []
         with torch.no_grad():
-            for k, member in enumerate(layers):
-                x = torch.from_numpy(obs[k * n:(k + 1) * n])
-                for i, (w, b) in enumerate(member):
-                    x = x @ w + b
-                    if i < len(member) - 1:
-                        x = x.relu()
-                out.append((x.tanh() if tanh else x).numpy())
-        return np.concatenate(out)
+            return np.concatenate([
+                dense_forward(torch.from_numpy(obs[k * n:(k + 1) * n]), w, b,
+                              actor.out_activation).numpy()
+                for k, (w, b) in enumerate(members)])
     return act
 
 

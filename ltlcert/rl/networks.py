@@ -21,7 +21,7 @@ from typing import Sequence
 import torch
 from torch import nn
 
-__all__ = ["BatchedMLP"]
+__all__ = ["BatchedMLP", "dense_forward"]
 
 
 class BatchedMLP:
@@ -146,6 +146,12 @@ class BatchedMLP:
                 grad = torch.ops.aten.threshold_backward(grad, cache[i], 0.0)
         return grad
 
+    def member_float64(self, k: int) -> tuple[tuple[torch.Tensor, ...], tuple[torch.Tensor, ...]]:
+        """Member k's weights (in_l, out_l) and biases (out_l,) as float64 copies, the
+        network that :func:`dense_forward` evaluates in float64."""
+        return (tuple(w[k].detach().double().clone() for w in self.weights),
+                tuple(b[k, 0].detach().double().clone() for b in self.biases))
+
     def member(self, k: int) -> nn.Sequential:
         """Member k as an ordinary ``nn.Sequential`` (a copy; for tests and exports)."""
         layers: list[nn.Module] = []
@@ -161,3 +167,17 @@ class BatchedMLP:
         if self.out_activation == "tanh":
             layers.append(nn.Tanh())
         return nn.Sequential(*layers)
+
+
+def dense_forward(x: torch.Tensor, weights: Sequence[torch.Tensor],
+                  biases: Sequence[torch.Tensor], out_activation: str | None) -> torch.Tensor:
+    """One network on inputs ``x`` (N, in_dim): ``x @ W + b`` per layer, ReLU between
+    layers, then the output activation, in the dtype of ``x`` and the weights. The float64
+    actor of ``ltlcert.rl.evaluate`` and the float64 network that ``ltlcert.verify``
+    certifies both evaluate through this function, so their actions are the same bits."""
+    last = len(weights) - 1
+    for i, (w, b) in enumerate(zip(weights, biases)):
+        x = x @ w + b
+        if i < last:
+            x = x.relu()
+    return x.tanh() if out_activation == "tanh" else x

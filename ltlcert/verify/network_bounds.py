@@ -39,6 +39,7 @@ import numpy as np
 import torch
 
 from ltlcert.errors import ConfigError
+from ltlcert.rl.networks import dense_forward
 from ltlcert.verify.intervals import icos, isin
 
 __all__ = ["ReluNetwork", "observation_box", "interval_bounds", "crown_bounds",
@@ -99,9 +100,8 @@ class ReluNetwork:
         if arithmetic not in ARITHMETICS:
             raise ConfigError(f"unknown arithmetic {arithmetic!r}; choose one of "
                               f"{tuple(ARITHMETICS)}")
-        return cls(tuple(w[member].detach().double().clone() for w in mlp.weights),
-                   tuple(b[member, 0].detach().double().clone() for b in mlp.biases),
-                   mlp.out_activation, ARITHMETICS[arithmetic])
+        weights, biases = mlp.member_float64(member)
+        return cls(weights, biases, mlp.out_activation, ARITHMETICS[arithmetic])
 
     @property
     def in_dim(self) -> int:
@@ -113,11 +113,7 @@ class ReluNetwork:
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """The exact (float64) network on inputs (N, in_dim)."""
-        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = x @ w + b
-            if k < len(self.weights) - 1:
-                x = x.relu()
-        return x.tanh() if self.out_activation == "tanh" else x
+        return dense_forward(x, self.weights, self.biases, self.out_activation)
 
 
 def observation_box(lo: np.ndarray, hi: np.ndarray, fixed: np.ndarray,
