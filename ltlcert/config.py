@@ -186,8 +186,10 @@ class RewardConfig:
     """"paper": R_p (Eq. R_p); "potential": r_g (1 − γ_B) on progress edges only, discount
     γ_B = 1 − √(1 − γ) there, plus potential-based shaping carrying R_p's guidance
     (``ltlcert.automata.reward_kinds``, proofs/theorem.md §5). r_d is not paid."""
-    shaping: float = 0.5
-    """The potential reward's shaping scale κ (Φ = κ (r_g · level part + r_n d)); 0: none."""
+    shaping: float = 1.0
+    """The potential reward's shaping scale κ (Φ = κ r_g (levels done − d/D)/(H + 1),
+    ``ltlcert.automata.reward_kinds``; 1: Φ spans the optimal value's range [0, r_g]);
+    0: none."""
 
     @classmethod
     def parse(cls, d: dict, key: str) -> "RewardConfig":
@@ -201,7 +203,7 @@ class RewardConfig:
         from ltlcert.automata.reward_kinds import REWARD_KINDS
 
         kind = _choice(f"{key}.kind", d.get("kind", "paper"), REWARD_KINDS)
-        shaping = _num(f"{key}.shaping", d.get("shaping", 0.5))
+        shaping = _num(f"{key}.shaping", d.get("shaping", 1.0))
         _need(f"{key}.shaping", shaping >= 0, "≥ 0", shaping)
         if kind == "paper" and "shaping" in d:
             raise ConfigError(f"{key}.shaping applies to reward.kind = 'potential' only "

@@ -19,12 +19,21 @@ implementation, fed with arrays.
   discount Γ, and Φ = 0 on terminal states (Grzes, AAMAS 2017: otherwise an episodic task's
   optimum moves). Φ carries R_p's guidance (:func:`potential`):
 
-      Φ(s, q, V) = κ (r_g (H + 1 − h_V(q)) / (H + 1) + r_n d(s, E(q, V))),
+      Φ(s, q, V) = κ r_g (H + 1 − h_V(q) − min(d(s, E(q, V)) / D, 1)) / (H + 1),
 
   h_V(q) = min over the bits i set in V of Algorithm 1's sweep level of q for F_i (H + 1
-  where q is never set: no gradient), H the largest finite level, κ = ``shaping`` (0: no
-  shaping). A marked step (one level down) gains κ r_g / (H + 1); moving toward E gains
-  κ |r_n| per unit of distance; shaping telescopes along every cycle, so no cycle pays.
+  where q is never set: no gradient), H the largest finite level, D the workspace's diameter
+  (its diagonal), κ = ``shaping`` (0: no shaping). Shaping with Φ is Q-learning with the
+  critic started at Φ (Wiewiora, JAIR 2003), so Φ should resemble the optimal value of the
+  unshaped reward, which lies in [0, r_g]: with κ = 1 it does — r_g at an accepting end,
+  r_g/(H + 1) less per level still to go, and within a level up to one more level's worth
+  for the distance to E. A marked step (one level down) gains κ r_g / (H + 1); crossing the
+  workspace toward E gains as much. Shaping telescopes along every cycle, so no cycle pays.
+
+  (Session 9: the first potential, κ (r_g (H + 1 − h)/(H + 1) + r_n d) with κ = 0.5, gave
+  κ |r_n| = 0.05 per unit of distance — about 0.005 per step of the car, 60× less than this
+  one — and trained example 3 case 1 to 3–10% success from q₀ in 1M steps: the car never
+  learnt to leave q₀. README, "Which reward to use".)
 
 A transition that *ends* an episode (``terminal``: a trap, or completing an acceptance round
 when episodes end there) has Φ(x') = 0. Completing a round that ends the episode pays r_g, the
@@ -68,11 +77,15 @@ def level_table(sweep: np.ndarray) -> tuple[np.ndarray, int]:
     return lv, top
 
 
-def potential(level: np.ndarray, distance: np.ndarray, *, r_g: float, r_n: float,
-              shaping: float, top: int) -> np.ndarray:
-    """Φ = κ (r_g (H + 1 − h) / (H + 1) + r_n d), elementwise (see the module docstring)."""
+def potential(level: np.ndarray, distance: np.ndarray, *, r_g: float, shaping: float,
+              top: int, diameter: float) -> np.ndarray:
+    """Φ = κ r_g (H + 1 − h − min(d / D, 1)) / (H + 1), elementwise (module docstring);
+    ``diameter`` is D > 0."""
+    if not diameter > 0:
+        raise ConfigError(f"the potential needs a workspace diameter > 0, got {diameter!r}")
     h = np.minimum(np.asarray(level, dtype=np.float64), top + 1)
-    return shaping * (r_g * (top + 1 - h) / (top + 1) + r_n * np.asarray(distance, np.float64))
+    near = np.minimum(np.asarray(distance, np.float64) / diameter, 1.0)
+    return shaping * r_g * (top + 1 - h - near) / (top + 1)
 
 
 def potential_step(progress: np.ndarray, phi: np.ndarray, phi_next: np.ndarray,

@@ -105,7 +105,7 @@ def _finite_max(x: np.ndarray) -> float | None:
 def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float], *,
                    quantitative: bool = True, bound: bool = True, k_max: int = 400,
                    keep_maps: bool = False, reward_kind: str = "paper",
-                   shaping: float = 0.5) -> dict:
+                   shaping: float = 1.0) -> dict:
     """Audit one instance; returns a JSON-ready dict (arrays under ``"_maps"`` if keep_maps).
 
     ``result["sweep"]`` has one row per (r_g, γ): ``fail_all`` / ``fail_initial`` (states with
@@ -167,7 +167,7 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
         for g in gammas:
             if reward_kind == "potential":
                 pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep,
-                                      r_g=float(r_g), r_n=inst.r_n, gamma=g, shaping=shaping)
+                                      r_g=float(r_g), gamma=g, shaping=shaping)
                 reward, discount, tie = pr.reward, pr.discount, pr.tie_tol
             else:
                 reward, discount, tie = sr.reward, g, None

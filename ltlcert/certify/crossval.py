@@ -115,7 +115,8 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
                        r_d=task.r_d, trap_semantics="terminate")
     if task.reward_kind == "potential":   # the run's own reward (γ_B of the abstract step)
         pr = potential_reward(inst.prod, inst.marks, inst.distance, inst.annotated.sweep,
-                              r_g=task.r_g, r_n=task.r_n, gamma=gamma, shaping=task.shaping)
+                              r_g=task.r_g, gamma=gamma, shaping=task.shaping,
+                              diameter=task.workspace.diameter)
         opt = optimal_policy(inst.prod, pr.reward, pr.discount, tie_tol=pr.tie_tol)
     else:
         opt = optimal_policy(inst.prod, sr.reward, gamma)

@@ -170,40 +170,46 @@ class PotentialReward:
 
 
 def state_potential(prod: ProductMDP, trap: np.ndarray, sweep: np.ndarray,
-                    distance: np.ndarray, *, r_g: float, r_n: float,
-                    shaping: float) -> np.ndarray:
+                    distance: np.ndarray, *, r_g: float, shaping: float,
+                    diameter: float | None = None) -> np.ndarray:
     """Φ(s, q, v) per product state (n,): ``reward_kinds.potential`` of the level h_v(q)
-    (from Algorithm 1's ``sweep``) and d(s, E_{q,v}); 0 at trap states."""
+    (from Algorithm 1's ``sweep``) and d(s, E_{q,v}); 0 at trap states. ``diameter``: the
+    distance scale D (a car abstraction: its workspace's, as the env uses); None: the
+    largest finite distance in ``distance`` (1 if there is none)."""
     lv, top = level_table(sweep)
     s, q, v = prod.state_s, prod.state_q, prod.state_v
     if not prod.tracks_v:
         v = np.full_like(v, prod.full_v)
     d = np.asarray(distance)[v, q, s]
-    phi = potential(lv[v, q], np.where(np.isfinite(d), d, 0.0), r_g=r_g, r_n=r_n,
-                    shaping=shaping, top=top)
+    d = np.where(np.isfinite(d), d, 0.0)
+    if diameter is None:
+        diameter = float(d.max(initial=0.0)) or 1.0
+    phi = potential(lv[v, q], d, r_g=r_g, shaping=shaping, top=top, diameter=diameter)
     return np.where(np.asarray(trap, bool)[q], 0.0, phi)
 
 
 def potential_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, sweep: np.ndarray,
-                     *, r_g: float, r_n: float, gamma: float,
-                     shaping: float = 0.5) -> PotentialReward:
+                     *, r_g: float, gamma: float, shaping: float = 1.0,
+                     diameter: float | None = None) -> PotentialReward:
     """The potential reward of every choice of ``prod`` (module docstring).
 
     Parameters
     ----------
     prod, marks, distance : as for :func:`shaped_reward` (only ``marks.trap`` is read).
     sweep : (m, n_q) int — ``AnnotatedLDBA.sweep`` (Algorithm 1's levels; −1 = never).
-    r_g : float > 0; r_n : float ≤ 0; gamma : float in (0, 1); shaping : κ ≥ 0.
+    r_g : float > 0; gamma : float in (0, 1); shaping : κ ≥ 0.
+    diameter : the distance scale D of Φ (:func:`state_potential`).
     """
-    if not (r_g > 0 and r_n <= 0 and shaping >= 0):
-        raise ModelError(f"the potential reward needs r_g > 0, r_n ≤ 0, shaping ≥ 0; got "
-                         f"r_g={r_g}, r_n={r_n}, shaping={shaping}")
+    if not (r_g > 0 and shaping >= 0):
+        raise ModelError(f"the potential reward needs r_g > 0 and shaping ≥ 0; got "
+                         f"r_g={r_g}, shaping={shaping}")
     if not 0.0 < gamma < 1.0:
         raise ModelError(f"gamma must be in (0, 1), got {gamma}")
     if not prod.tracks_v and prod.ldba.n_acc > 1:
         raise ModelError(f"the potential reward needs V: the LDBA has {prod.ldba.n_acc} "
                          "acceptance sets, build the product with track_v=True")
-    phi = state_potential(prod, marks.trap, sweep, distance, r_g=r_g, r_n=r_n, shaping=shaping)
+    phi = state_potential(prod, marks.trap, sweep, distance, r_g=r_g, shaping=shaping,
+                          diameter=diameter)
     cs = prod.choice_state
     progress = progress_choices(prod)
     at_trap = np.asarray(marks.trap, bool)[prod.state_q[cs]]

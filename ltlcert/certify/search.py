@@ -120,7 +120,7 @@ def potential_failures(case: dict, gammas=HIGH_GAMMAS, r_g: float = 1.0,
         u = _pmax_values(prod)
         for g in gammas:
             pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep,
-                                  r_g=r_g, r_n=inst.r_n, gamma=g)
+                                  r_g=r_g, gamma=g)
             pol = optimal_policy(prod, pr.reward, pr.discount, tie_tol=pr.tie_tol).policy
             fail = sat & ~positive_satisfaction(prod, pol, pr.progress)
             short = u - satisfaction(prod, pol, pr.progress) > 1e-6

@@ -270,7 +270,8 @@ class ProductEnv:
             return np.zeros(len(q))
         t = self.task
         phi = potential(self._level[v, q], self.distance_to_e(state[:, :2], q, v),
-                        r_g=t.r_g, r_n=t.r_n, shaping=t.shaping, top=self._top)
+                        r_g=t.r_g, shaping=t.shaping, top=self._top,
+                        diameter=t.workspace.diameter)
         return np.where(self._trap[q], 0.0, phi)
 
     def _obs(self, state: np.ndarray, q: np.ndarray, v: np.ndarray, dtype=np.float32

@@ -45,7 +45,7 @@ class Task:
     dt: float = DT
     integrator: str = "rk4"
     reward_kind: str = "paper"
-    shaping: float = 0.5
+    shaping: float = 1.0
 
     def __post_init__(self) -> None:
         from ltlcert.automata.reward_kinds import REWARD_KINDS
@@ -87,7 +87,7 @@ def check_formula_regions(formula: Any, workspace: Workspace, key: str = "task.f
 def make_task(formula: Any, workspace: Workspace, *, r_g: float = 50.0, r_n: float = -0.1,
               r_d: float = -10.0, dt: float = DT, integrator: str = "rk4",
               ldba: Any = None, annotated: Any = None, max_states: int = 10_000,
-              reward_kind: str = "paper", shaping: float = 0.5) -> Task:
+              reward_kind: str = "paper", shaping: float = 1.0) -> Task:
     """Translate and annotate ``formula`` over the workspace's realizable letters.
 
     Pass ``ldba`` (and optionally ``annotated``) to use a hand-built automaton instead.

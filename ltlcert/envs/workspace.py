@@ -114,6 +114,13 @@ class Workspace:
         self._lo = np.array([[b.xmin, b.ymin] for b in self.regions.values()]).reshape(-1, 2)
         self._hi = np.array([[b.xmax, b.ymax] for b in self.regions.values()]).reshape(-1, 2)
 
+    @property
+    def diameter(self) -> float:
+        """The length of the bounds' diagonal: no two points of the workspace are farther
+        apart (the potential reward's distance scale D)."""
+        b = self.bounds
+        return float(np.hypot(b.xmax - b.xmin, b.ymax - b.ymin))
+
     def __repr__(self) -> str:
         regs = ", ".join(f"{k}={v.as_tuple()}" for k, v in self.regions.items())
         return f"Workspace(bounds={self.bounds.as_tuple()}, {regs})"

@@ -38,9 +38,14 @@ def test_potential_step_by_hand():
     g = 0.96
     gb = accepting_discount(g)
     assert gb == pytest.approx(0.8)
-    phi = potential(np.array([1, 0]), np.array([2.0, 0.0]), r_g=10, r_n=-0.5, shaping=1.0,
-                    top=1)
-    assert phi.tolist() == pytest.approx([10 * 1 / 2 - 1.0, 10.0])
+    phi = potential(np.array([1, 0, 2]), np.array([2.0, 0.0, 9.0]), r_g=10, shaping=1.0,
+                    top=1, diameter=4.0)
+    # one level done less half a level for d = D/2; all done; none done, d beyond D clipped
+    assert phi.tolist() == pytest.approx([10 * (1 - 0.5) / 2, 10.0, 10 * (0 - 1) / 2])
+    assert potential(np.array([1]), np.array([2.0]), r_g=10, shaping=0.5, top=1,
+                     diameter=4.0).tolist() == pytest.approx([0.5 * 2.5])
+    with pytest.raises(ConfigError, match="diameter > 0"):
+        potential(np.array([1]), np.array([2.0]), r_g=10, shaping=1.0, top=1, diameter=0.0)
     r, d = potential_step(np.array([False, True, True, False]), np.array([1.0, 2, 2, 3]),
                           np.array([4.0, 5, 5, 6]), np.array([False, False, True, True]),
                           np.array([False, False, True, False]), r_g=10.0, gamma=g)
@@ -212,7 +217,7 @@ def test_the_potential_optimum_can_fail_below_the_bound():
     short = {}
     for g in (0.99, 0.999, 0.99999, 1 - 1e-6, 1 - 1e-7):
         pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep, r_g=1.0,
-                              r_n=-0.1, gamma=g)
+                              gamma=g)
         pol = optimal_policy(prod, pr.reward, pr.discount, tie_tol=pr.tie_tol).policy
         short[g] = int((u - satisfaction(prod, pol, pr.progress) > 1e-6).sum())
     assert short[0.99] > 0 and short[0.99999] > 0

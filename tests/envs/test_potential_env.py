@@ -30,33 +30,35 @@ def put(env, xy, q=None):
         env.q = np.array([q])
 
 
-def phi(level, d):
+def phi(level, d, diameter):
     """Φ of example 1's hand automaton: levels q0 = 2, q1 = 1, q2 = 0 (H = 2)."""
-    return K * (R_G * (3 - level) / 3 + R_N * d)
+    return K * R_G * (3 - level - min(d / diameter, 1.0)) / 3
 
 
 def test_example1_steps_by_hand(hand):
     gb = accepting_discount(G)
     env = make_env(hand, "ex1", end_on_acceptance=False)
+    D = env.task.workspace.diameter
     put(env, (0.0, -2.5))
     _, r, term, trunc, info = env.step(STOP)       # ∅ at q0, standing still: (γ − 1) Φ
-    assert r[0] == pytest.approx((G - 1) * phi(2, 2.0)) and info["discount"][0] == G
+    assert r[0] == pytest.approx((G - 1) * phi(2, 2.0, D)) and info["discount"][0] == G
     put(env, (-3.0, -3.0))
     _, r, *_, info = env.step(STOP)                 # marked edge q0 → q1: no accepting reward
-    assert r[0] == pytest.approx(G * phi(1, math.hypot(5, 5)) - phi(2, 0.0))
+    assert r[0] == pytest.approx(G * phi(1, math.hypot(5, 5), D) - phi(2, 0.0, D))
     put(env, (2.5, 2.5))
     _, r, *_ = env.step(STOP)                       # q1 → q2 on b (not accepting)
-    assert r[0] == pytest.approx(G * phi(0, 0.0) - phi(1, 0.0))
+    assert r[0] == pytest.approx(G * phi(0, 0.0, D) - phi(1, 0.0, D))
     _, r, *_, info = env.step(STOP)                 # the sink's accepting self-loop
     assert info["accepting"][0] and info["discount"][0] == pytest.approx(gb)
-    assert r[0] == pytest.approx(R_G * (1 - gb) + gb * phi(0, 0) - phi(0, 0))
+    assert r[0] == pytest.approx(R_G * (1 - gb) + gb * phi(0, 0, D) - phi(0, 0, D))
 
 
 def test_terminal_steps_have_zero_next_potential(hand):
     env = make_env(hand, "ex1", end_on_acceptance=True)
+    D = env.task.workspace.diameter
     put(env, (2.5, 2.5), q=2)                       # completes a round: pays r_g, ends
     _, r, term, *_ = env.step(STOP)
-    assert term[0] and r[0] == pytest.approx(R_G - phi(0, 0))
+    assert term[0] and r[0] == pytest.approx(R_G - phi(0, 0, D))
     env = make_env(hand, "until2", max_steps=1)     # entering c after b: a trap, r_d unpaid
     put(env, (-3.5, 1.5), q=0)
     _, r, term, trunc, info = env.step(STOP)
@@ -67,10 +69,11 @@ def test_terminal_steps_have_zero_next_potential(hand):
 
 def test_truncation_bootstraps_through_the_potential(hand):
     env = make_env(hand, "ex1", max_steps=1, end_on_acceptance=False)
+    D = env.task.workspace.diameter
     put(env, (0.0, -2.5))
     _, r, term, trunc, _ = env.step(STOP)
     assert trunc[0] and not term[0]
-    assert r[0] == pytest.approx((G - 1) * phi(2, 2.0))   # Φ(x') kept, not zeroed
+    assert r[0] == pytest.approx((G - 1) * phi(2, 2.0, D))   # Φ(x') kept, not zeroed
 
 
 def test_shaping_telescopes_along_a_trajectory(hand):
@@ -129,7 +132,8 @@ def test_env_and_finite_product_share_the_potential():
     inst, ab = config_instance(cfg, Grid(6, 6, 2), hold=4, samples=1, task=task)
     prod = inst.prod
     ours = state_potential(prod, inst.marks.trap, inst.annotated.sweep, inst.distance,
-                           r_g=task.r_g, r_n=task.r_n, shaping=task.shaping)
+                           r_g=task.r_g, shaping=task.shaping,
+                           diameter=task.workspace.diameter)
     env = ProductEnv(task, 1)
     theirs = env.potential(ab.centres[prod.state_s], prod.state_q, prod.state_v)
     np.testing.assert_allclose(ours, theirs, atol=1e-9)
