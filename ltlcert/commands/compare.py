@@ -35,12 +35,12 @@ def run(args) -> int:
                                            load_summary)
 
     labels = args.labels or [_name(args.baseline), _name(args.candidate)]
-    rows = compare_summaries(load_summary(args.baseline), load_summary(args.candidate))
+    rows, alone = compare_summaries(load_summary(args.baseline), load_summary(args.candidate))
     data = with_schema("comparison", {"baseline": {"label": labels[0], "path": args.baseline},
                                       "candidate": {"label": labels[1],
                                                     "path": args.candidate},
-                                      "rows": rows})
-    table = comparison_markdown(rows, labels)
+                                      "rows": rows, "not_compared": alone})
+    table = comparison_markdown(rows, labels, alone)
     if args.out:
         out = output_dir(args.out, "--out")
         atomic_write_text(out / "comparison.md", f"# {labels[1]} against {labels[0]}\n\n"

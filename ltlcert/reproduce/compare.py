@@ -4,7 +4,7 @@ distinguishable from the baseline's, config by config and method by method?
 ``ltlcert compare BASELINE CANDIDATE`` reads two ``summary.json`` files of ``ltlcert
 reproduce`` (e.g. the committed runs with the paper's reward R_p and the runs with
 ``reward.kind = "potential"``, or ``on_regress = "trap"`` against ``"penalize"``) and, for
-every (config, method) that both evaluated, compares the per-seed success rates on the 30
+every (config, method) that both evaluated (the others are listed), compares the per-seed success rates on the 30
 states (Table 1's measure) at the seed level:
 
 * Welch's t interval of the difference of the means (candidate − baseline) — the question
@@ -78,14 +78,10 @@ def _row(stem: str, method: str, base: Mapping[str, Any] | None,
         m, s = stats.mean_std(r)
         row[f"{side}_mean"] = None if math.isnan(m) else m
         row[f"{side}_std"] = None if math.isnan(s) else s
-    if x and y:
-        d, lo, hi = stats.welch_difference(x, y)
-        row.update(difference=d, welch_ci=None if lo is None else [lo, hi],
-                   mann_whitney_p_two_sided=stats.mann_whitney_two_sided(x, y),
-                   verdict=_verdict(lo, hi))
-    else:
-        row.update(difference=None, welch_ci=None, mann_whitney_p_two_sided=None,
-                   verdict="too few seeds")
+    d, lo, hi = stats.welch_difference(x, y)
+    row.update(difference=d, welch_ci=None if lo is None else [lo, hi],
+               mann_whitney_p_two_sided=stats.mann_whitney_two_sided(x, y),
+               verdict=_verdict(lo, hi))
     kb, nb = (base or {}).get("success_1000_successes"), (base or {}).get("success_1000_trials")
     kc, nc = (cand or {}).get("success_1000_successes"), (cand or {}).get("success_1000_trials")
     if nb and nc:
@@ -98,23 +94,25 @@ def _row(stem: str, method: str, base: Mapping[str, Any] | None,
 
 
 def compare_summaries(baseline: Mapping[str, Any], candidate: Mapping[str, Any]
-                      ) -> list[dict[str, Any]]:
-    """One row per (config, method) that either summary evaluated (a config of both, in
-    the baseline's order, then the candidate's own). Rows where a side has no seed get the
-    verdict ``too few seeds``. ConfigError when the two share no config."""
-    stems = [s for s in baseline if s in candidate]
-    if not stems:
+                      ) -> tuple[list[dict[str, Any]], list[str]]:
+    """(rows, not compared): one row per (config, method) that both summaries evaluated (a
+    config of both, in the baseline's order, then the candidate's own), and the
+    ``config/method`` labels that only one side evaluated. ConfigError when the two share
+    no config."""
+    if not any(s in candidate for s in baseline):
         raise ConfigError(f"the two summaries share no config (baseline: "
                           f"{', '.join(baseline) or 'none'}; candidate: "
                           f"{', '.join(candidate) or 'none'})")
-    rows = []
+    rows, alone = [], []
     for stem in [*baseline, *(s for s in candidate if s not in baseline)]:
         for method in _METHODS:
             b = (baseline.get(stem) or {}).get(method)
             c = (candidate.get(stem) or {}).get(method)
-            if _rates(b) or _rates(c):
+            if _rates(b) and _rates(c):
                 rows.append(_row(stem, method, b, c))
-    return rows
+            elif _rates(b) or _rates(c):
+                alone.append(f"{stem}/{method}")
+    return rows, alone
 
 
 def _pct(x: float | None) -> str:
@@ -130,8 +128,10 @@ def _side(row: Mapping[str, Any], side: str) -> str:
     return f"{_pct(row[f'{side}_mean'])} ± {_pct(row[f'{side}_std'])} ({n})"
 
 
-def comparison_markdown(rows: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> str:
-    """The rows as a Markdown table, with a legend naming the two sides and the tests."""
+def comparison_markdown(rows: Sequence[Mapping[str, Any]], labels: Sequence[str],
+                        not_compared: Sequence[str] = ()) -> str:
+    """The rows as a Markdown table, with a legend naming the two sides and the tests, and
+    the (config, method) pairs that only one side evaluated."""
     from ltlcert.reproduce.report import format_table
 
     base, cand = labels
@@ -155,6 +155,8 @@ def comparison_markdown(rows: Sequence[Mapping[str, Any]], labels: Sequence[str]
               f"reads the Welch interval only (\"no seed-level difference\": the seeds "
               f"cannot tell). Large set: pooled success on the 1,000 states, conditional on "
               f"the trained seeds.\n\n")
+    tail = (f"\n\nNot compared (evaluated by one side only): {', '.join(not_compared)}."
+            if not_compared else "")
     return legend + format_table(
         ["config", "method", base, cand, "gap (pp)", "Welch 95%", "Mann–Whitney p",
-         "1,000 states", "verdict"], body)
+         "1,000 states", "verdict"], body) + tail

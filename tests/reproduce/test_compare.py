@@ -33,7 +33,8 @@ def test_verdicts_follow_the_welch_interval():
                   "fixed": _entry([0.1, 0.2, 0.15])},
             "d": {"uniform": _entry([0.4, 0.8, 0.6]), "fixed": _entry([0.9])},
             "e": {"uniform": _entry([1.0, 1.0])}}
-    rows = {(r["config"], r["method"]): r for r in compare_summaries(base, cand)}
+    found, alone = compare_summaries(base, cand)
+    rows = {(r["config"], r["method"]): r for r in found}
     up, down = rows["c", "uniform"], rows["c", "fixed"]
     assert up["verdict"] == "higher" and up["welch_ci"][0] > 0
     assert down["verdict"] == "lower" and down["welch_ci"][1] < 0
@@ -46,9 +47,9 @@ def test_verdicts_follow_the_welch_interval():
     assert up["large_set"]["difference"] == pytest.approx(2700 / 3000)
     assert rows["d", "uniform"]["verdict"] == "no seed-level difference"
     assert rows["d", "fixed"]["verdict"] == "too few seeds"       # one seed a side
-    assert rows["e", "uniform"]["verdict"] == "too few seeds"     # candidate only
-    assert rows["e", "uniform"]["baseline_seeds"] == 0
-    md = comparison_markdown(list(rows.values()), ["R_p", "potential"])
+    assert ("e", "uniform") not in rows and alone == ["e/uniform"]   # candidate only
+    md = comparison_markdown(list(rows.values()), ["R_p", "potential"], alone)
+    assert md.endswith("Not compared (evaluated by one side only): e/uniform.")
     assert "| c | ours | 15.0 ± 5.0 (3) | 95.0 ± 5.0 (3) | +80.0 |" in md
     assert "| d | standard | 50.0 (1) | 90.0 (1) |" in md
 
@@ -60,8 +61,8 @@ def test_disjoint_summaries_are_an_error():
 
 def test_committed_summary_against_itself_finds_no_difference():
     s = load_summary(COMMITTED)
-    rows = compare_summaries(s, s)
-    assert rows and all(r["difference"] == 0 for r in rows)
+    rows, alone = compare_summaries(s, s)
+    assert not alone and rows and all(r["difference"] == 0 for r in rows)
     assert {r["verdict"] for r in rows} <= {"no seed-level difference", "too few seeds"}
 
 
