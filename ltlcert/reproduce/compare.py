@@ -22,7 +22,6 @@ that the two are equal.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -68,22 +67,21 @@ def _verdict(lo: float | None, hi: float | None) -> str:
     return "no seed-level difference"
 
 
-def _row(stem: str, method: str, base: Mapping[str, Any] | None,
-         cand: Mapping[str, Any] | None) -> dict[str, Any]:
+def _row(stem: str, method: str, base: Mapping[str, Any],
+         cand: Mapping[str, Any]) -> dict[str, Any]:
+    """The comparison of one (config, method) that both sides evaluated (≥ 1 seed each)."""
     x, y = _rates(cand), _rates(base)
     row: dict[str, Any] = {"config": stem, "method": method,
                            "baseline_per_seed": y, "candidate_per_seed": x,
                            "baseline_seeds": len(y), "candidate_seeds": len(x)}
     for side, r in (("baseline", y), ("candidate", x)):
-        m, s = stats.mean_std(r)
-        row[f"{side}_mean"] = None if math.isnan(m) else m
-        row[f"{side}_std"] = None if math.isnan(s) else s
+        row[f"{side}_mean"], row[f"{side}_std"] = stats.mean_std(r)
     d, lo, hi = stats.welch_difference(x, y)
     row.update(difference=d, welch_ci=None if lo is None else [lo, hi],
                mann_whitney_p_two_sided=stats.mann_whitney_two_sided(x, y),
                verdict=_verdict(lo, hi))
-    kb, nb = (base or {}).get("success_1000_successes"), (base or {}).get("success_1000_trials")
-    kc, nc = (cand or {}).get("success_1000_successes"), (cand or {}).get("success_1000_trials")
+    kb, nb = base.get("success_1000_successes"), base.get("success_1000_trials")
+    kc, nc = cand.get("success_1000_successes"), cand.get("success_1000_trials")
     if nb and nc:
         d, lo, hi = stats.newcombe_difference(kc, nc, kb, nb)
         row["large_set"] = {"baseline": [kb, nb], "candidate": [kc, nc], "difference": d,
