@@ -108,6 +108,21 @@ class LDBA:
             self._cache["acc_bits"] = bits
         return self._cache["acc_bits"]
 
+    def accepting_sinks(self) -> np.ndarray:
+        """(n,) bool: q has no ε-edge, loops on every letter, and its loop is in every F_i —
+        a trace that reaches q satisfies the formula whatever it does next."""
+        loops = (self.next == np.arange(self.n_states)[:, None]).all(axis=1)
+        no_eps = np.array([not e for e in self.eps], dtype=bool)
+        return loops & no_eps & self.acc.all(axis=(0, 2))
+
+    @property
+    def first_acceptance_satisfies(self) -> bool:
+        """Every accepting edge is the loop of an accepting sink, so the first accepting edge
+        of a trace already satisfies the formula (the automata of the paper's co-safety
+        examples); false for recurrence formulas such as GF a ∧ GF b."""
+        sinks = self.accepting_sinks()
+        return bool(sinks[self.acc.any(axis=(0, 2))].all())
+
     def eps_edges(self) -> np.ndarray:
         """All ε-edges as an array of shape (n_eps, 2): rows ``[q, q']``."""
         pairs = [(q, t) for q, succ in enumerate(self.eps) for t in succ]

@@ -186,10 +186,16 @@ def run_name(stem: str, method: str, seed: int | str, train_params: Mapping[str,
     return f"{stem}-{method}-s{seed}-{h}"
 
 
-def _config_data(path: Path, overrides: Mapping[str, Any]) -> dict:
-    from ltlcert.config import load_config
+def _config_data(path: Path, overrides: Mapping[str, Any]) -> tuple[dict, int]:
+    """The config as data, and the version of its evaluation records: 2 (final automaton
+    states, q_0 learning curves), or 3 where the automaton's first accepting edge does not
+    satisfy the formula (a recurrence task): version 2 cut every trajectory there, which drew
+    nothing of such tasks. Co-safety records are unchanged by 3, so they keep 2 and the
+    committed evaluations of the paper's examples keep their keys."""
+    from ltlcert.config import build_task, load_config
 
-    return load_config(path, overrides).to_dict()
+    cfg = load_config(path, overrides)
+    return cfg.to_dict(), 2 if build_task(cfg).ldba.first_acceptance_satisfies else 3
 
 
 def build_jobs(plan: Plan) -> list[Job]:
@@ -203,7 +209,7 @@ def build_jobs(plan: Plan) -> list[Job]:
     for name in plan.configs:
         path = resolve_config(name)
         stem = path.stem
-        data = _config_data(path, overrides)
+        data, record_version = _config_data(path, overrides)
         ddpg_values = DDPGConfig.from_dict(data["ddpg"]).to_dict()
         ev = data["evaluation"]
         n_eval = ev["n_initial"] if plan.n_eval is None else plan.n_eval
@@ -220,12 +226,13 @@ def build_jobs(plan: Plan) -> list[Job]:
         for method in METHODS:
             for group in seed_groups(plan.seed0, plan.seeds, plan.batch_for(stem)):
                 jobs += _run_jobs(plan, stem, data, ddpg_values, method, group, sets, horizon,
-                                  ev["starts"])
+                                  ev["starts"], record_version)
     return jobs
 
 
 def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
-              group: tuple[int, ...], sets: dict, horizon: int, starts: Any) -> list[Job]:
+              group: tuple[int, ...], sets: dict, horizon: int, starts: Any,
+              record_version: int) -> list[Job]:
     """train (one run for the seeds of ``group``), then evaluate per seed and crossval per run.
     A one-seed group has exactly the parameters it had before batching existed, so finished
     one-seed jobs keep their keys."""
@@ -242,10 +249,9 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
     tid = f"train/{stem}/{method}/s{label or seed}"
     jobs = [Job(tid, "train", tp)]
     for member, s in enumerate(group):
-        # record_version 2: final automaton states and the q_0 learning curves.
         ep = {"train": tid, "run": tp["run"], "config": data, "method": method, "seed": s,
               "steps": steps, "sets": sets, "horizon": horizon, "starts": starts,
-              "record_version": 2}
+              "record_version": record_version}
         if label:
             ep.update(member=member, seed0=seed, n_seeds=len(group))
         jobs.append(Job(f"evaluate/{stem}/{method}/s{s}", "evaluate", ep, (tid,)))

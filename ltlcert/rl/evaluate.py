@@ -61,6 +61,8 @@ class EvalResult:
     initial_states : (n, 3)
     states : (S, n, H+1, 3) car states along each trace; q : (S, n, H+1) automaton states.
     horizon : int
+    satisfied_at_first_acceptance : whether the automaton's first accepting edge satisfies
+        the formula (``LDBA.first_acceptance_satisfies``); :meth:`traces` cuts there if so.
     """
 
     success: np.ndarray
@@ -72,6 +74,7 @@ class EvalResult:
     q: np.ndarray
     horizon: int
     seeds: list[int] = field(default_factory=list)
+    satisfied_at_first_acceptance: bool = True
 
     def rates(self, alpha: float = 0.05) -> list[dict[str, Any]]:
         """Per member: successes k of n, rate, Clopper–Pearson interval."""
@@ -95,10 +98,13 @@ class EvalResult:
 
     def traces(self) -> list[list[dict[str, Any]]]:
         """Per member, per initial state: start, success, first accepting step and the (x, y)
-        path rounded to 1e-4, up to one step after its first accepting edge (the formula is
-        then satisfied) — what the trajectory figures draw."""
+        path rounded to 1e-4 — what the trajectory figures draw. Where the first accepting
+        edge satisfies the formula (``satisfied_at_first_acceptance``) the path ends one step
+        after it; otherwise (a recurrence task, which must keep accepting) it is the whole
+        horizon."""
+        cut = self.satisfied_at_first_acceptance
         return [[{"start": s.tolist(), "success": bool(ok), "first_accept": int(k),
-                  "xy": np.round(self.states[m, i, :(k + 2 if k >= 0 else None), :2],
+                  "xy": np.round(self.states[m, i, :(k + 2 if cut and k >= 0 else None), :2],
                                  4).tolist()}
                  for i, (s, ok, k) in enumerate(zip(self.initial_states, self.success[m],
                                                     self.first_accept[m]))]
@@ -111,7 +117,8 @@ class EvalResult:
         return cls(success=cat("success"), reached_accepting=cat("reached_accepting"),
                    first_accept=cat("first_accept"), trapped=cat("trapped"),
                    initial_states=parts[0].initial_states, states=cat("states"), q=cat("q"),
-                   horizon=parts[0].horizon, seeds=[s for p in parts for s in p.seeds])
+                   horizon=parts[0].horizon, seeds=[s for p in parts for s in p.seeds],
+                   satisfied_at_first_acceptance=parts[0].satisfied_at_first_acceptance)
 
     def summary(self, alpha: float = 0.05) -> dict[str, Any]:
         """Per-member rates plus the pooled rate over all members (S·n traces)."""
@@ -246,4 +253,5 @@ def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed
                       reached_accepting=acc.any(axis=2),
                       first_accept=first, trapped=trapped, initial_states=np.asarray(states),
                       states=r["states"], q=r["q"], horizon=horizon,
-                      seeds=list(seeds) if seeds is not None else list(range(agent.n_members)))
+                      seeds=list(seeds) if seeds is not None else list(range(agent.n_members)),
+                      satisfied_at_first_acceptance=task.ldba.first_acceptance_satisfies)

@@ -267,3 +267,14 @@ def test_more_than_62_acceptance_sets_raise_translation_limit_error():
     # The tableau has one set per U subformula (and the F): 64 used to raise OverflowError.
     with pytest.raises(TranslationLimitError, match="tableau automaton needs 64 acceptance"):
         translate("F G (" + "a U (" * 63 + "b" + ")" * 63 + ")")
+
+
+@pytest.mark.parametrize("formula,expected", [
+    ("F a", True), ("F(a & F b)", True), ("!c U b", True), ("F(a & X b)", True),
+    ("G a", False), ("GF a", False), ("GF a & GF b & G !c", False), ("FG a", False),
+    ("G(a -> F b)", False)])
+def test_first_acceptance_satisfies_exactly_on_cosafety_shapes(formula, expected):
+    aut = translate(formula)
+    assert aut.first_acceptance_satisfies is expected
+    # co-safety translations have exactly one accepting sink; these recurrences none
+    assert aut.accepting_sinks().sum() == (1 if expected else 0) or formula == "G a"

@@ -11,6 +11,7 @@ import numpy as np
 from hypothesis import given, settings
 
 from ltlcert.automata import accepts, annotate, check_ldba, translate
+from ltlcert.automata.ldba import letter_of
 from ltlcert.ltl import Not, holds
 from ltlcert.testing import ap_tuples, decode_formula, formulas, lassos
 
@@ -98,3 +99,31 @@ def test_deterministic_constructions_agree_with_semantics(case):
     assert aut.is_deterministic, str(f)
     for prefix, loop in words:
         assert accepts(aut, prefix, loop) == holds(f, prefix, loop), (str(f), prefix, loop)
+
+
+def _enters_accepting_sink(aut, prefix, loop) -> bool:
+    """The deterministic run on prefix · loop^ω passes through an accepting sink."""
+    sinks, q, known = aut.accepting_sinks(), aut.initial, set(aut.aps)
+    code = lambda word: [letter_of(aut.aps, x & known) for x in word]  # noqa: E731
+    # n_states + 1 rounds of the loop: a run that reaches a sink at all has by then
+    for letter in code(prefix) + code(loop) * (aut.n_states + 1):
+        if sinks[q]:
+            return True
+        q = int(aut.next[q, letter])
+    return bool(sinks[q])
+
+
+@settings(max_examples=150)
+@given(formula_with_words())
+def test_accepting_sinks_and_first_acceptance_agree_with_semantics(case):
+    # A run through an accepting sink satisfies φ; where every accepting edge is a sink's loop
+    # (first_acceptance_satisfies), φ holds exactly on the words whose run reaches a sink.
+    f, words = case
+    aut = translate(f)
+    if not aut.is_deterministic:
+        return
+    for prefix, loop in words:
+        reached, sat = _enters_accepting_sink(aut, prefix, loop), holds(f, prefix, loop)
+        assert sat or not reached, (str(f), prefix, loop)
+        if aut.first_acceptance_satisfies:
+            assert sat == reached, (str(f), prefix, loop)

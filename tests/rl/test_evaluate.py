@@ -12,7 +12,8 @@ from ltlcert.cli import main
 from ltlcert.config import build_task, load_config
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl.ddpg import DDPG, DDPGConfig
-from ltlcert.rl.evaluate import clopper_pearson, evaluate, rollout, success_criterion
+from ltlcert.rl.evaluate import (EvalResult, clopper_pearson, evaluate, rollout,
+                                 success_criterion)
 
 
 @pytest.mark.parametrize("k,n", [(0, 30), (30, 30), (25, 30), (1, 7), (13, 30), (5, 10)])
@@ -100,6 +101,27 @@ def test_success_equals_reaching_acceptance_on_a_policy_that_succeeds_late(examp
     assert res.success.tolist() == [[True, False, False]] * 2
     assert (res.success == res.reached_accepting).all()
     assert 75 < res.first_accept[0, 0] < 100 and (res.first_accept[:, 1:] == -1).all()
+
+
+def test_traces_end_after_satisfaction_only_where_first_acceptance_satisfies(example1):
+    # Co-safety (example 1): the path stops one step after its first accepting edge. A
+    # recurrence task (the patrol, GF a ∧ GF b ∧ G ¬c) must keep accepting, so its path is
+    # the whole horizon — cutting it at the first accepting edge drew nothing of the patrol.
+    patrol = build_task(load_config("experiments/example5_patrol.toml"))
+    assert example1.ldba.first_acceptance_satisfies
+    assert not patrol.ldba.first_acceptance_satisfies
+    states = np.array([[-4.5, -4.5, np.pi / 4], [-4.5, -4.5, -3 * np.pi / 4]])
+    for task in (example1, patrol):
+        agent = _still_agent(task)
+        agent.act = lambda obs: torch.tensor([1.0, 0.0]).expand(*obs.shape[:-1], 2)
+        res = evaluate(agent, task, states=states, horizon=150)
+        for i, tr in enumerate(res.traces()[0]):
+            k = int(res.first_accept[0, i])
+            full = not task.ldba.first_acceptance_satisfies or k < 0
+            assert len(tr["xy"]) == (151 if full else k + 2)
+            assert tr["first_accept"] == k
+        assert EvalResult.stack([res, res]).satisfied_at_first_acceptance is (task is example1)
+    assert res.first_accept[0, 0] >= 0          # the patrol trace did accept: it is not cut
 
 
 def test_rollout_rejects_nan_policies(example1):
