@@ -87,7 +87,7 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
 
     from ltlcert.abstraction.grid import Grid
     from ltlcert.certify.audit import _pmax_values, write_json
-    from ltlcert.certify.episodes import episodic_objective
+    from ltlcert.certify.episodes import trained_objective
     from ltlcert.certify.exact import optimal_policy, satisfaction
     from ltlcert.certify.paper import AUDIT_HOLD, config_instance
     from ltlcert.certify.reward import potential_reward, shaped_reward
@@ -121,13 +121,14 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     else:
         opt = optimal_policy(inst.prod, sr.reward, gamma)
     p_star = satisfaction(inst.prod, opt.policy, sr.progress)
-    # The critic estimates the objective it was trained on: episodes that end on a completed
-    # acceptance round and on_regress's penalty (ltlcert.certify.episodes), not R_p on
-    # infinite runs. π* (the controller, P_π*) stays the infinite-run optimum of the theorem.
-    trained = episodic_objective(inst.prod, inst.annotated, sr.reward,
-                                 end_on_acceptance=cfg.episode.end_on_acceptance,
-                                 on_regress=cfg.episode.on_regress, r_d=task.r_d)
-    trained_values = optimal_policy(trained.mdp, trained.reward, gamma).values[:-1]
+    # The critic estimates the objective it was trained on — the run's reward kind, episodes
+    # that end on a completed acceptance round, on_regress's penalty (ltlcert.certify.episodes)
+    # — not the reward on infinite runs. π* (the controller, P_π*) stays the infinite-run
+    # optimum of the theorem.
+    trained = trained_objective(inst, task, cfg.episode, gamma)
+    disc = gamma if trained.discount is None else trained.discount
+    tie = pr.tie_tol if task.reward_kind == "potential" else None
+    trained_values = optimal_policy(trained.mdp, trained.reward, disc, tie_tol=tie).values[:-1]
     pmax = _pmax_values(inst.prod)
     b = task.workspace.bounds
     gx, gy = np.meshgrid(np.linspace(b.xmin, b.xmax, map_size + 2)[1:-1],

@@ -15,6 +15,10 @@ sink appended (state n, choice n_choices), every terminating choice redirected t
 reward with r_d on the penalised regression choices. Its discounted optimum is what the
 critic estimates (a time limit is a truncation and bootstraps, so it changes nothing here).
 The cross-validation compares the critic with it.
+
+:func:`trained_objective` builds it for a run's own reward kind: R_p as above, or the
+potential reward (``ltlcert.certify.reward.potential_reward``) whose round-completing steps
+pay r_g − Φ(x) and end the episode, with its per-choice discount Γ.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from ltlcert.mdp.model import FiniteMDP
 from ltlcert.mdp.product import ProductMDP
 
 __all__ = ["EpisodicObjective", "episodic_objective", "regression_choices",
-           "round_choices"]
+           "round_choices", "trained_objective"]
 
 REGRESS_MODES = ("ignore", "penalize", "trap")
 
@@ -38,12 +42,14 @@ REGRESS_MODES = ("ignore", "penalize", "trap")
 class EpisodicObjective:
     """The training objective: ``mdp`` (n + 1 states: the product's, then the sink),
     ``reward`` (n_choices + 1,), and per product choice ``terminal`` (ends the episode) and
-    ``regress`` (a regression edge)."""
+    ``regress`` (a regression edge); ``discount`` (n_choices + 1,) where the reward has a
+    per-choice discount (the potential reward), else None (one γ)."""
 
     mdp: FiniteMDP
     reward: np.ndarray
     terminal: np.ndarray
     regress: np.ndarray
+    discount: np.ndarray | None = None
 
     @property
     def sink(self) -> int:
@@ -75,9 +81,10 @@ def regression_choices(prod: ProductMDP, annotated) -> np.ndarray:
 
 
 def episodic_objective(prod: ProductMDP, annotated, reward: np.ndarray, *,
-                       end_on_acceptance: bool, on_regress: str, r_d: float
-                       ) -> EpisodicObjective:
-    """The training objective on ``prod`` from its infinite-run reward (n_choices,)."""
+                       end_on_acceptance: bool, on_regress: str, r_d: float,
+                       discount: np.ndarray | None = None) -> EpisodicObjective:
+    """The training objective on ``prod`` from its reward (n_choices,) — and its per-choice
+    discount (n_choices,), if it has one — on infinite runs."""
     if on_regress not in REGRESS_MODES:
         raise ModelError(f"on_regress must be one of {REGRESS_MODES}, got {on_regress!r}")
     r = np.asarray(reward, dtype=np.float64)
@@ -100,4 +107,32 @@ def episodic_objective(prod: ProductMDP, annotated, reward: np.ndarray, *,
     vals = np.concatenate([t.data[keep], np.ones(int(terminal.sum())), [1.0]])
     trans = sp.csr_matrix((vals, (rows, cols)), shape=(c + 1, n + 1))
     mdp = FiniteMDP(trans, np.append(prod.row_groups, c + 1), initial=prod.initial)
-    return EpisodicObjective(mdp, np.append(r, 0.0), terminal, regress)
+    if discount is not None:   # the sink pays 0 forever: its loop's discount is immaterial
+        discount = np.asarray(discount, dtype=np.float64)
+        discount = np.append(discount, discount.min(initial=0.5))
+    return EpisodicObjective(mdp, np.append(r, 0.0), terminal, regress, discount)
+
+
+def trained_objective(inst, task, episode, gamma: float) -> EpisodicObjective:
+    """The objective a run of ``task`` (its reward kind, r_g, r_n, r_d, κ) with the episode
+    rules ``episode`` (an ``EpisodeConfig``) was trained on, on the audit instance ``inst``
+    (``ltlcert.certify.paper.config_instance``), for the discount γ of one abstract step.
+    Solve it with ``optimal_policy(obj.mdp, obj.reward, obj.discount or γ)``."""
+    from ltlcert.certify.reward import potential_reward, shaped_reward
+
+    prod = inst.prod
+    if task.reward_kind == "potential":
+        ends = round_choices(prod) if episode.end_on_acceptance else None
+        pr = potential_reward(prod, inst.marks, inst.distance, inst.annotated.sweep,
+                              r_g=task.r_g, gamma=gamma, shaping=task.shaping,
+                              diameter=task.workspace.diameter, ends=ends)
+        # the env ends these steps itself (Φ(x') = 0 is already in pr.reward)
+        return episodic_objective(prod, inst.annotated, pr.reward,
+                                  end_on_acceptance=episode.end_on_acceptance,
+                                  on_regress=episode.on_regress, r_d=task.r_d,
+                                  discount=pr.discount)
+    sr = shaped_reward(prod, inst.marks, inst.distance, r_g=task.r_g, r_n=task.r_n,
+                       r_d=task.r_d, trap_semantics="terminate")
+    return episodic_objective(prod, inst.annotated, sr.reward,
+                              end_on_acceptance=episode.end_on_acceptance,
+                              on_regress=episode.on_regress, r_d=task.r_d)

@@ -190,7 +190,8 @@ def state_potential(prod: ProductMDP, trap: np.ndarray, sweep: np.ndarray,
 
 def potential_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, sweep: np.ndarray,
                      *, r_g: float, gamma: float, shaping: float = 1.0,
-                     diameter: float | None = None) -> PotentialReward:
+                     diameter: float | None = None,
+                     ends: np.ndarray | None = None) -> PotentialReward:
     """The potential reward of every choice of ``prod`` (module docstring).
 
     Parameters
@@ -199,6 +200,9 @@ def potential_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, sweep
     sweep : (m, n_q) int — ``AnnotatedLDBA.sweep`` (Algorithm 1's levels; −1 = never).
     r_g : float > 0; gamma : float in (0, 1); shaping : κ ≥ 0.
     diameter : the distance scale D of Φ (:func:`state_potential`).
+    ends : (n_choices,) bool, optional — choices that complete an acceptance round and end
+        the episode (``end_on_acceptance``; ``ltlcert.certify.episodes.round_choices``): they
+        pay r_g − Φ(x), with Φ(x') = 0, as in the env. None: infinite runs.
     """
     if not (r_g > 0 and shaping >= 0):
         raise ModelError(f"the potential reward needs r_g > 0 and shaping ≥ 0; got "
@@ -213,9 +217,10 @@ def potential_reward(prod: ProductMDP, marks: Marks, distance: np.ndarray, sweep
     cs = prod.choice_state
     progress = progress_choices(prod)
     at_trap = np.asarray(marks.trap, bool)[prod.state_q[cs]]
-    none = np.zeros(prod.n_choices, dtype=bool)
+    ends = (np.zeros(prod.n_choices, dtype=bool) if ends is None
+            else np.asarray(ends, dtype=bool) & ~at_trap)
     reward, discount = potential_step(progress & ~at_trap, phi[cs], prod.transitions @ phi,
-                                      none, none, r_g=r_g, gamma=gamma)
+                                      ends, ends, r_g=r_g, gamma=gamma)
     return PotentialReward(reward, discount, progress, phi, float(r_g), float(gamma),
                            accepting_discount(gamma))
 

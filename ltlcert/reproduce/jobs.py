@@ -265,9 +265,11 @@ def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,
             "map_size": plan.crossval_map,
             # Bumped when the result's shape or meaning changes (2: a row per seed of a
             # batched run; 3: Spearman with average ranks for ties; 4: the critic against
-            # the trained, episodic objective), so that finished jobs of the old kind are
-            # redone rather than misread.
-            "result_version": 4}, (tid,)))
+            # the trained, episodic objective; 5: for the potential reward, that objective
+            # is the potential reward's — 4 compared its critic with R_p's; R_p runs keep 4),
+            # so that finished jobs of the old kind are redone rather than misread.
+            "result_version": 5 if data["reward"].get("kind") == "potential" else 4},
+            (tid,)))
     return jobs
 
 

@@ -107,3 +107,39 @@ def test_out_dir_that_is_a_file_is_refused_before_any_work(batched_run, tmp_path
                  "--out-dir", str(tmp_path / "f")]) == 2
     err = capsys.readouterr().err
     assert "--out-dir" in err and "is a file, not a directory" in err and "Traceback" not in err
+
+
+def test_a_potential_run_is_compared_with_the_potential_objective(tmp_path, monkeypatch):
+    """The critic of a potential-reward run estimates the potential reward's episodic
+    objective (shaped values, Γ per choice), not R_p's: the exact values crossval ranks the
+    critic against are that objective's optimal values at the start states."""
+    import ltlcert.certify.crossval as cv
+    from ltlcert.abstraction.grid import Grid
+    from ltlcert.certify.episodes import trained_objective
+    from ltlcert.certify.exact import optimal_policy
+    from ltlcert.certify.paper import config_instance
+
+    run = tmp_path / "run"
+    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "200",
+                 "--out", str(run), "--no-progress", "--set", "reward.kind=potential",
+                 "--set", "ddpg.hidden=[8]", "--set", "ddpg.learning_starts=100",
+                 "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=4"]) == 0
+    seen = []
+    monkeypatch.setattr(cv, "_spearman", lambda a, b: seen.append(np.array(b)) or 0.0)
+    res = crossval(run, grid=(6, 6, 4), map_size=2, horizon=10, hold=2)
+    assert res["reward_kind"] == "potential"
+    _, meta = load_agent(run)
+    cfg = config_from_dict(meta["experiment"])
+    task = build_task(cfg)
+    inst, ab = config_instance(cfg, Grid(6, 6, 4, bounds=tuple(cfg.workspace.bounds)), hold=2,
+                               task=task)
+    gamma = 0.99 ** 2
+    obj = trained_objective(inst, task, cfg.episode, gamma)
+    values = optimal_policy(obj.mdp, obj.reward, obj.discount).values[:-1]
+    states = initial_states(task.workspace, 4, cfg.evaluation.seed)
+    x0 = inst.prod.index(ab.grid.cell_of(states), task.ldba.initial, None)
+    np.testing.assert_allclose(seen[0], values[x0], atol=1e-6)
+    rp = trained_objective(inst, build_task(config_from_dict(
+        {**meta["experiment"], "reward": {k: v for k, v in meta["experiment"]["reward"].items()
+                                          if k not in ("kind", "shaping")}})), cfg.episode, gamma)
+    assert not np.allclose(optimal_policy(rp.mdp, rp.reward, gamma).values[:-1][x0], seen[0])

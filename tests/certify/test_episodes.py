@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from ltlcert.abstraction.grid import Grid
-from ltlcert.certify.episodes import episodic_objective, regression_choices, round_choices
+from ltlcert.certify.episodes import (episodic_objective, regression_choices, round_choices,
+                                     trained_objective)
 from ltlcert.certify.exact import optimal_policy
 from ltlcert.certify.paper import config_instance
-from ltlcert.certify.reward import shaped_reward
+from ltlcert.certify.reward import shaped_reward, state_potential
 from ltlcert.config import build_task, load_config
 from ltlcert.envs.product_env import ProductEnv
 from ltlcert.errors import ModelError
@@ -85,3 +86,42 @@ def test_bad_arguments_are_model_errors(instance):
     with pytest.raises(ModelError, match="one entry per choice"):
         episodic_objective(inst.prod, inst.annotated, np.zeros(3), end_on_acceptance=True,
                            on_regress="ignore", r_d=-1.0)
+
+
+def _potential_objective(instance, shaping):
+    name, cfg, task, inst, _ = instance
+    over = {"task.formula": "GF a & GF b"} if name == "gf_a_gf_b" else {}
+    pcfg = load_config(f"experiments/{'example1' if over else name}.toml",
+                       {**over, "reward.kind": "potential", "reward.shaping": shaping,
+                        "episode.on_regress": "ignore"})
+    ptask = build_task(pcfg)
+    return ptask, trained_objective(inst, ptask, pcfg.episode, 0.9)
+
+
+def test_potential_trained_objective_ends_rounds_and_telescopes(instance):
+    """The potential reward's episodic objective: a round pays r_g − Φ(x) and ends; the
+    sink model with per-choice Γ equals value iteration with a continuation mask; and its
+    optimal values are the unshaped ones less Φ (Ng et al. 1999: shaping that telescopes to
+    Φ = 0 at every episode end), with the same action gaps."""
+    _, cfg, _, inst, _ = instance
+    prod = inst.prod
+    ptask, obj = _potential_objective(instance, 1.0)
+    _, bare = _potential_objective(instance, 0.0)
+    rounds = round_choices(prod)
+    assert (obj.terminal == rounds).all() and obj.discount is not None
+    phi = state_potential(prod, inst.marks.trap, inst.annotated.sweep, inst.distance,
+                          r_g=ptask.r_g, shaping=1.0, diameter=ptask.workspace.diameter)
+    ends = rounds & ~inst.marks.trap[prod.state_q[prod.choice_state]]
+    np.testing.assert_allclose(obj.reward[:-1][ends], ptask.r_g - phi[prod.choice_state][ends])
+    opt = optimal_policy(obj.mdp, obj.reward, obj.discount)
+    x = np.zeros(prod.n_states)
+    cont = obj.discount[:-1] * (1.0 - obj.terminal)
+    for _ in range(400):
+        x = np.maximum.reduceat(obj.reward[:-1] + cont * (prod.transitions @ x),
+                                prod.row_groups[:-1])
+    np.testing.assert_allclose(opt.values[:-1], x, atol=1e-6 * ptask.r_g)
+    unshaped = optimal_policy(bare.mdp, bare.reward, bare.discount)
+    np.testing.assert_allclose(opt.values[:-1], unshaped.values[:-1] - phi, atol=1e-7)
+    np.testing.assert_allclose(opt.q[:-1] + phi[prod.choice_state], unshaped.q[:-1],
+                               atol=1e-7)
+    assert (unshaped.values[:-1] >= -1e-9).all() and (unshaped.values <= ptask.r_g + 1e-9).all()
