@@ -121,6 +121,23 @@ def test_shaping_changes_no_optimal_choice(seed, scale):
     assert (a.policy[clear] == b.policy[clear]).all()
 
 
+@pytest.mark.parametrize("name", ["lure", "detour", "gamble"])
+def test_r_g_only_scales_the_potential_reward(name):
+    """R_acc and Φ are both proportional to r_g, so a larger r_g multiplies every reward and
+    value by the same factor and changes no optimal choice: the r_g × 4 trainings of the
+    README ("Reward scale") train the same objective at another scale."""
+    inst, _ = EXAMPLES[name]()
+    args = (inst.prod, inst.marks, inst.distance, inst.annotated.sweep)
+    one, four = (potential_reward(*args, r_g=r, gamma=0.99) for r in (10.0, 40.0))
+    np.testing.assert_allclose(four.reward, 4.0 * one.reward, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(four.discount, one.discount)
+    a = optimal_policy(inst.prod, one.reward, one.discount, tie_tol=one.tie_tol)
+    b = optimal_policy(inst.prod, four.reward, four.discount, tie_tol=four.tie_tol)
+    np.testing.assert_allclose(b.values, 4.0 * a.values, atol=1e-8)
+    clear = a.gap > 1e-6
+    assert (a.policy[clear] == b.policy[clear]).all()
+
+
 def test_shaping_does_not_change_the_audit():
     inst, _ = EXAMPLES["lure"]()
     runs = [audit_instance(inst, GAMMAS, [10.0], reward_kind="potential", shaping=k)
