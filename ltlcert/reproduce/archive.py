@@ -11,7 +11,8 @@ default ``--out``) holds what the report was computed from and what is needed to
   (:mod:`ltlcert.rl.policy`: final actor and critic of every seed), ``progress.csv`` (success
   from q_0 during training), ``learning.csv`` (the binned q_0 reward curve,
   :mod:`ltlcert.rl.curves`) and ``diagnostics.csv`` thinned to every
-  :data:`DIAGNOSTICS_STRIDE` steps.
+  :data:`DIAGNOSTICS_STRIDE` steps, and ``stages.csv`` (training successes by start state,
+  :func:`ltlcert.rl.curves.stage_success_bins`).
 
 :func:`export_archive` writes it after a reproduction; :func:`import_archive` lays it into an
 empty work directory before one, so that ``ltlcert reproduce --report-only`` on a fresh clone
@@ -37,7 +38,8 @@ ARCHIVE_NAME = "archive"
 #: Steps between two committed rows of diagnostics.csv (the run directory has every 1,000).
 DIAGNOSTICS_STRIDE = 10_000
 _JOB_FILES = ("result.json", "done.json")
-_RUN_FILES = ("config.json", "policy.npz", "progress.csv", "learning.csv", "diagnostics.csv")
+_RUN_FILES = ("config.json", "policy.npz", "progress.csv", "learning.csv", "diagnostics.csv",
+              "stages.csv")
 
 
 def _copy_if_changed(src: Path, dst: Path) -> bool:
@@ -79,11 +81,16 @@ def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
     if not (src / "checkpoint.pt").exists():      # imported from the archive: nothing new
         return []
     meta = json.loads((src / "config.json").read_text())
+    steps, seed = int(meta["steps"]), int(meta["seed"])
+    ldba = build_task(config_of(job.params["config"])).ldba
     if (dst / "policy.npz").exists() and (dst / "config.json").exists() and \
             json.loads((dst / "config.json").read_text()) == meta:
-        return []
-    steps, seed = int(meta["steps"]), int(meta["seed"])
-    q0 = build_task(config_of(job.params["config"])).ldba.initial
+        if (dst / "stages.csv").exists():
+            return []
+        # exported before stages.csv existed: add it, leave the rest as committed
+        _write_stages(read_csv_rows(src / "curves.csv"), meta, ldba.n_states, dst)
+        return [dst / "stages.csv"]
+    q0 = ldba.initial
     curves = read_csv_rows(src / "curves.csv")
     lines = [",".join(LEARNING_FIELDS)]
     for k in range(int(meta["n_seeds"])):
@@ -96,9 +103,24 @@ def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
     diag = (src / "diagnostics.csv").read_text().splitlines()
     keep = [diag[0]] + [r for r in diag[1:] if int(r.split(",", 1)[0]) % DIAGNOSTICS_STRIDE == 0]
     atomic_write_text(dst / "diagnostics.csv", "\n".join(keep) + "\n")
+    _write_stages(curves, meta, ldba.n_states, dst)
     agent, meta = load_agent(src)
     export_policy(agent, meta, dst)      # last: its config.json says the export is complete
     return [dst / name for name in _RUN_FILES]
+
+
+def _write_stages(curves: list[dict[str, str]], meta: dict, n_q: int, dst: Path) -> None:
+    from ltlcert.rl.curves import STAGE_FIELDS, stage_success_bins
+
+    steps, seed = int(meta["steps"]), int(meta["seed"])
+    lines = [",".join(STAGE_FIELDS)]
+    for k in range(int(meta["n_seeds"])):
+        b = stage_success_bins(curves, k, n_q, steps)
+        for q in range(n_q):
+            for j, end in enumerate(b["bin_end"]):
+                lines.append(f"{k},{seed + k},{q},{end},{b['episodes'][q, j]},"
+                             f"{b['successes'][q, j]}")
+    atomic_write_text(dst / "stages.csv", "\n".join(lines) + "\n")
 
 
 def import_archive(archive: Path, work: Path) -> int:

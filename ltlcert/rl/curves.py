@@ -10,6 +10,11 @@ training steps.
 
 A run directory has ``curves.csv``; a committed policy directory (``ltlcert.reproduce.archive``)
 has the binned form, ``learning.csv``, instead. :func:`learning_record` reads either.
+
+:func:`stage_success_bins` counts the training episodes' successes by the automaton state they
+started in (``stages.csv`` in a committed policy directory): with ``uniform`` q_init it shows
+which stages of the task a run has learnt, and when — e.g. a reward that teaches the last
+stage first and never reaches q_0.
 """
 
 from __future__ import annotations
@@ -23,12 +28,15 @@ import numpy as np
 
 from ltlcert.errors import ConfigError
 
-__all__ = ["q0_reward_bins", "learning_record", "read_csv_rows", "LEARNING_FIELDS",
-           "N_BINS"]
+__all__ = ["q0_reward_bins", "learning_record", "read_csv_rows", "stage_success_bins",
+           "LEARNING_FIELDS", "STAGE_FIELDS", "N_BINS", "N_STAGE_BINS"]
 
 #: Bins of the q_0 reward curve over the training budget.
 N_BINS = 50
 LEARNING_FIELDS = ("member", "seed", "bin_end", "episodes", "normalized_reward")
+#: Bins of the per-stage success counts over the training budget.
+N_STAGE_BINS = 10
+STAGE_FIELDS = ("member", "seed", "q_init", "bin_end", "episodes", "successes")
 
 
 def read_csv_rows(path: str | os.PathLike) -> list[dict[str, str]]:
@@ -57,6 +65,26 @@ def q0_reward_bins(rows: list[dict[str, str]], member: int, q0: int, steps: int,
     mean = [None if c == 0 else float(t / c) for t, c in zip(total, count)]
     return {"bin_end": [int(round(e)) for e in edges[1:]], "episodes": count.tolist(),
             "normalized_reward": mean}
+
+
+def stage_success_bins(rows: list[dict[str, str]], member: int, n_q: int, steps: int,
+                       n_bins: int = N_STAGE_BINS) -> dict[str, Any]:
+    """Member ``member``'s training episodes by start state q_init and by bin of the ``steps``
+    training steps (the step an episode ended): ``bin_end`` (n_bins,), ``episodes`` and
+    ``successes`` (n_q, n_bins) int arrays."""
+    mine = [r for r in rows if int(r["member"]) == member]
+    step = np.array([int(r["step"]) for r in mine], dtype=np.int64)
+    q = np.array([int(r["q_init"]) for r in mine], dtype=np.int64)
+    ok = np.array([int(r["success"]) for r in mine], dtype=np.int64)
+    if len(q) and not (0 <= q.min() and q.max() < n_q):
+        raise ConfigError(f"q_init outside 0..{n_q - 1} in the training curves")
+    edges = np.linspace(0, steps, n_bins + 1)
+    idx = np.clip(np.searchsorted(edges, step, side="left") - 1, 0, n_bins - 1)
+    cell = q * n_bins + idx
+    count = np.bincount(cell, minlength=n_q * n_bins).reshape(n_q, n_bins)
+    wins = np.bincount(cell, weights=ok, minlength=n_q * n_bins).reshape(n_q, n_bins)
+    return {"bin_end": [int(round(e)) for e in edges[1:]], "episodes": count,
+            "successes": wins.astype(np.int64)}
 
 
 def learning_record(run_dir: str | os.PathLike, member: int, q0: int, steps: int

@@ -26,8 +26,11 @@ The run directory holds
   ``success``. The paper's "normalized reward" (Figs. 2b–5b) is not defined there; we take
   the return of an episode divided by its length (the mean reward per step), which matches
   the range of its plots (−0.3 … 0.2 with r_g = 50, r_n = −0.1 and 200-step episodes).
-  ``success`` is 1 when the episode took an accepting transition (co-safety progress; the
-  evaluation criterion of :mod:`ltlcert.rl.evaluate` is the one to report); ``q_init`` is the
+  ``success`` is 1 when the episode completed an acceptance round (``info["round"]``: with
+  one acceptance set, as in the paper's examples, an accepting transition; with several, an
+  edge of every set still pending in V — runs before 2026-12-17 counted any accepting edge,
+  which the patrol's G ¬c set takes at every step; the evaluation criterion of
+  :mod:`ltlcert.rl.evaluate` is the one to report); ``q_init`` is the
   automaton state the episode was started in (q_0 for every episode of ``fixed``), so that
   the curves of both methods can be compared on the episodes that start in q_0;
 * ``diagnostics.csv``: every :data:`DIAGNOSTICS_EVERY` steps, per member, the statistics of
@@ -334,7 +337,7 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
                                truncated, info.get("discount"))
     loop.t += 1
     loop.ep_return += reward
-    loop.ep_success |= info["accepting"]
+    loop.ep_success |= info["round"]
     done = terminated | truncated
     if done.any():
         _finish_episodes(loop, np.flatnonzero(done), info["episode_step"], seed)

@@ -127,3 +127,23 @@ def test_epsilon_translated_fga():
     rs, inf = visit(env, (-3, -3), (0, 0))
     assert rs[0] == 50 and inf[0]["accepting"]               # G a part: a holds
     assert rs[1] == -10.0 and inf[1]["terminated"]           # leaving a: trap
+
+
+@pytest.mark.parametrize("name", ["example1", "example3_case1", "example5_patrol"])
+def test_a_round_is_an_accepting_edge_exactly_when_there_is_one_set(name):
+    """Training curves count an episode as a success when it completes a round. With one
+    acceptance set (the paper's examples) that is any accepting edge, so their curves are
+    what they were; the patrol's G ¬c set is taken at every step outside c, so an accepting
+    edge there is no success."""
+    task = build_task(load_config(EXP / f"{name}.toml"))
+    env = ProductEnv(task, 256, q_init="uniform", seed=3)
+    rng = np.random.default_rng(0)
+    accepting = rounds = 0
+    for _ in range(40):
+        *_, info = env.step(rng.uniform(-1, 1, size=(256, 2)))
+        if task.ldba.n_acc == 1:
+            assert (info["round"] == info["accepting"]).all()
+        accepting += int(info["accepting"].sum())
+        rounds += int(info["round"].sum())
+    if task.ldba.n_acc > 1:
+        assert rounds < accepting / 10     # nearly every step accepts, few complete a round

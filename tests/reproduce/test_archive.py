@@ -45,7 +45,8 @@ def test_archive_holds_policies_records_and_curves(reproduction):
     assert len(runs) == 2                             # fixed and uniform, 2 seeds each
     for run in runs:
         assert {p.name for p in run.iterdir()} == {"config.json", "policy.npz", "progress.csv",
-                                                   "learning.csv", "diagnostics.csv"}
+                                                   "learning.csv", "diagnostics.csv",
+                                                   "stages.csv"}
         assert not (run / "checkpoint.pt").exists()
     rec = json.loads((archive / "jobs/evaluate/example1/uniform/s1/result.json").read_text())
     assert set(rec["eval"]) == {"success", "first_accept", "trapped", "final_q"}
@@ -53,6 +54,43 @@ def test_archive_holds_policies_records_and_curves(reproduction):
     train = json.loads((archive / "jobs/train/example1/uniform/s0-1/result.json").read_text())
     for key in ("git_commit", "git_dirty", "cpu", "versions", "wall_s", "cpu_s"):
         assert key in train, key
+
+
+def test_stages_csv_counts_the_training_episodes_by_start_state(reproduction, tmp_path):
+    """stages.csv against a direct count of curves.csv (one loop over episodes), and written
+    for a run that was exported before stages.csv existed, leaving its other files alone."""
+    from ltlcert.cli import build_parser
+    from ltlcert.commands.reproduce import plan_from_args
+    from ltlcert.reproduce.archive import export_archive
+    from ltlcert.reproduce.jobs import build_jobs
+    from ltlcert.rl.curves import read_csv_rows
+
+    archive = reproduction / "out" / "archive"
+    for run in sorted((archive / "runs").iterdir()):
+        curves = read_csv_rows(reproduction / "work" / "runs" / run.name / "curves.csv")
+        steps = json.loads((run / "config.json").read_text())["steps"]
+        want: dict = {}
+        for r in curves:
+            b = min(max(-(-int(r["step"]) * 10 // steps) - 1, 0), 9)   # ceil(10 step/S) − 1
+            key = (int(r["member"]), int(r["q_init"]), b)
+            n, k = want.get(key, (0, 0))
+            want[key] = (n + 1, k + int(r["success"]))
+        rows = read_csv_rows(run / "stages.csv")
+        got = {(int(r["member"]), int(r["q_init"]), i % 10): (int(r["episodes"]),
+                                                              int(r["successes"]))
+               for i, r in enumerate(rows)}
+        assert {k: v for k, v in got.items() if v[0]} == want
+        assert sum(n for n, _ in got.values()) == len(curves)
+    copy = tmp_path / "archive"
+    shutil.copytree(archive, copy)
+    run = next((copy / "runs").iterdir())
+    (run / "stages.csv").unlink()
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    jobs = build_jobs(plan_from_args(build_parser().parse_args(["reproduce", *PLAN])))
+    export_archive(jobs, reproduction / "work", copy, {j.id for j in jobs})
+    assert (run / "stages.csv").read_bytes() == (archive / "runs" / run.name /
+                                                 "stages.csv").read_bytes()
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.name != "stages.csv"} == before
 
 
 def test_committed_policy_computes_what_the_checkpoint_computes(reproduction):
