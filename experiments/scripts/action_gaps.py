@@ -45,11 +45,8 @@ def spreads_of(name: str, kind: str, grid: tuple[int, int, int] | None) -> dict:
                               task=task)
     gamma = DDPGConfig.from_dict(cfg.to_dict()["ddpg"]).gamma ** AUDIT_HOLD
     obj = trained_objective(inst, task, cfg.episode, gamma)
-    tie = None
-    if obj.discount is not None:   # the potential reward's values lie within ±(r_g + max Φ)
-        tie = 1e-9 * 2 * task.r_g
     opt = optimal_policy(obj.mdp, obj.reward, gamma if obj.discount is None else obj.discount,
-                         tie_tol=tie)
+                         tie_tol=obj.tie_tol)
     prod = inst.prod
     full = (prod.state_v == prod.full_v) if prod.tracks_v else np.ones(prod.n_states, bool)
     dead = np.asarray(task.annotated.trap, bool) | task.ldba.accepting_sinks()

@@ -127,8 +127,8 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     # optimum of the theorem.
     trained = trained_objective(inst, task, cfg.episode, gamma)
     disc = gamma if trained.discount is None else trained.discount
-    tie = pr.tie_tol if task.reward_kind == "potential" else None
-    trained_values = optimal_policy(trained.mdp, trained.reward, disc, tie_tol=tie).values[:-1]
+    trained_values = optimal_policy(trained.mdp, trained.reward, disc,
+                                    tie_tol=trained.tie_tol).values[:-1]
     pmax = _pmax_values(inst.prod)
     b = task.workspace.bounds
     gx, gy = np.meshgrid(np.linspace(b.xmin, b.xmax, map_size + 2)[1:-1],

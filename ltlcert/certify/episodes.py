@@ -23,6 +23,7 @@ pay r_g − Φ(x) and end the episode, with its per-choice discount Γ.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,13 +44,15 @@ class EpisodicObjective:
     """The training objective: ``mdp`` (n + 1 states: the product's, then the sink),
     ``reward`` (n_choices + 1,), and per product choice ``terminal`` (ends the episode) and
     ``regress`` (a regression edge); ``discount`` (n_choices + 1,) where the reward has a
-    per-choice discount (the potential reward), else None (one γ)."""
+    per-choice discount (the potential reward), else None (one γ); ``tie_tol``, the solver's
+    tie tolerance for it (``PotentialReward.tie_tol``), else None (the solver's default)."""
 
     mdp: FiniteMDP
     reward: np.ndarray
     terminal: np.ndarray
     regress: np.ndarray
     discount: np.ndarray | None = None
+    tie_tol: float | None = None
 
     @property
     def sink(self) -> int:
@@ -117,7 +120,8 @@ def trained_objective(inst, task, episode, gamma: float) -> EpisodicObjective:
     """The objective a run of ``task`` (its reward kind, r_g, r_n, r_d, κ) with the episode
     rules ``episode`` (an ``EpisodeConfig``) was trained on, on the audit instance ``inst``
     (``ltlcert.certify.paper.config_instance``), for the discount γ of one abstract step.
-    Solve it with ``optimal_policy(obj.mdp, obj.reward, obj.discount or γ)``."""
+    Solve it with ``optimal_policy(obj.mdp, obj.reward, obj.discount or γ,
+    tie_tol=obj.tie_tol)``."""
     from ltlcert.certify.reward import potential_reward, shaped_reward
 
     prod = inst.prod
@@ -127,10 +131,11 @@ def trained_objective(inst, task, episode, gamma: float) -> EpisodicObjective:
                               r_g=task.r_g, gamma=gamma, shaping=task.shaping,
                               diameter=task.workspace.diameter, ends=ends)
         # the env ends these steps itself (Φ(x') = 0 is already in pr.reward)
-        return episodic_objective(prod, inst.annotated, pr.reward,
-                                  end_on_acceptance=episode.end_on_acceptance,
-                                  on_regress=episode.on_regress, r_d=task.r_d,
-                                  discount=pr.discount)
+        obj = episodic_objective(prod, inst.annotated, pr.reward,
+                                 end_on_acceptance=episode.end_on_acceptance,
+                                 on_regress=episode.on_regress, r_d=task.r_d,
+                                 discount=pr.discount)
+        return dataclasses.replace(obj, tie_tol=pr.tie_tol)
     sr = shaped_reward(prod, inst.marks, inst.distance, r_g=task.r_g, r_n=task.r_n,
                        r_d=task.r_d, trap_semantics="terminate")
     return episodic_objective(prod, inst.annotated, sr.reward,
