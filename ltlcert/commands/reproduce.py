@@ -77,6 +77,10 @@ def register(subparsers) -> None:
                    help="override a config value for every run: a bare key is a [ddpg] key "
                         "(--set hidden=[256,256]), a dotted one any experiment key "
                         "(--set reward.kind=potential --set episode.on_regress=ignore)")
+    p.add_argument("--flush-group", action="append", default=[], metavar="CFG/METHOD/sA-B",
+                   help="train this group of seeds with ddpg.flush_denormals = true (repeatable; "
+                        "e.g. example1/uniform/s3-5): the only setting that may differ among a "
+                        "(config, method)'s seeds; the report lists such groups")
     p.add_argument("--no-audit", action="store_true", help="skip the theorem audit")
     p.add_argument("--no-crossval", action="store_true", help="skip the cross-validation")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -113,7 +117,8 @@ def plan_from_args(args: argparse.Namespace):
                   steps=args.steps, seed0=args.seed0, n_eval=args.n_eval,
                   n_tight=args.n_large, horizon=args.horizon, grid=grid,
                   audit=not args.no_audit, crossval=not args.no_crossval,
-                  overrides=overrides or None)
+                  overrides=overrides or None,
+                  flushed_groups=tuple(args.flush_group) or None)
     common.update(_batching(args.batch_seeds or []))
     if args.quick:
         plan = quick_plan(**common)
@@ -156,6 +161,7 @@ def command_line(args: argparse.Namespace) -> str:
     if args.configs:
         parts.append("--configs " + " ".join(map(shlex.quote, args.configs)))
     parts += [f"--set {shlex.quote(s)}" for s in args.set]
+    parts += [f"--flush-group {shlex.quote(g)}" for g in args.flush_group]
     return " ".join(parts)
 
 

@@ -100,6 +100,11 @@ class Plan:
     batch_seeds: int = 1                # seeds trained together in one batched run
     # stem → K, or the sizes of consecutive groups (1, 2, 3: seeds s0 | s0+1..2 | s0+3..5)
     batch_by_config: Mapping[str, int | tuple[int, ...]] = field(default_factory=dict)
+    # Training groups ("example1/uniform/s3-5", as in the train job's id) trained with
+    # ddpg.flush_denormals = true although the plan's other groups are not: the only setting
+    # that may differ inside a (config, method)'s seeds, since it changes values below
+    # 1.2e-38 only (README, "Denormals"). It enters those groups' keys and nothing else's.
+    flushed_groups: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         # Everything a job would trip over later is checked here, before any job runs.
@@ -206,10 +211,12 @@ def build_jobs(plan: Plan) -> list[Job]:
     overrides = {**plan.overrides, **{f"ddpg.{k}": v for k, v in plan.ddpg.items()}}
     overrides["ddpg.threads"] = 1   # one torch thread per worker: jobs run side by side
     jobs: list[Job] = []
+    flushed = set(plan.flushed_groups)
     for name in plan.configs:
         path = resolve_config(name)
         stem = path.stem
         data, record_version = _config_data(path, overrides)
+        flushed_data = None
         ddpg_values = DDPGConfig.from_dict(data["ddpg"]).to_dict()
         ev = data["evaluation"]
         n_eval = ev["n_initial"] if plan.n_eval is None else plan.n_eval
@@ -225,9 +232,27 @@ def build_jobs(plan: Plan) -> list[Job]:
                 "r_gs": None if plan.audit_sweep_rg else [data["reward"]["r_g"]]}))
         for method in METHODS:
             for group in seed_groups(plan.seed0, plan.seeds, plan.batch_for(stem)):
-                jobs += _run_jobs(plan, stem, data, ddpg_values, method, group, sets, horizon,
+                gid = f"{stem}/{method}/s{_group_label(group)}"
+                d, dv = data, ddpg_values
+                if gid in flushed:
+                    flushed.discard(gid)
+                    if flushed_data is None:
+                        flushed_data = _config_data(
+                            path, {**overrides, "ddpg.flush_denormals": True})[0]
+                    d = flushed_data
+                    dv = DDPGConfig.from_dict(d["ddpg"]).to_dict()
+                jobs += _run_jobs(plan, stem, d, dv, method, group, sets, horizon,
                                   ev["starts"], record_version)
+    if flushed:
+        groups = [j.id.removeprefix("train/") for j in jobs if j.kind == "train"]
+        raise ConfigError(f"--flush-group {sorted(flushed)[0]}: the plan has no such training "
+                          f"group (its groups: {', '.join(groups)})")
     return jobs
+
+
+def _group_label(group: tuple[int, ...]) -> str:
+    """The seed part of a training group's id: "3-5", or "0" for one seed."""
+    return f"{group[0]}-{group[-1]}" if len(group) > 1 else str(group[0])
 
 
 def _run_jobs(plan: Plan, stem: str, data: dict, ddpg_values: dict, method: str,

@@ -184,6 +184,8 @@ def _provenance(stem: str, method: str, work: Path, done: Mapping[str, Job]) -> 
             r = {**{k: cfg.get(k) for k in ("git_commit", "git_dirty", "versions")}, **r}
         rows.append({"job": j.id, **{k: r.get(k) for k in
                      ("git_commit", "git_dirty", "cpu", "versions", "wall_s", "cpu_s")}})
+        if j.params["config"]["ddpg"].get("flush_denormals"):   # absent when off: old keys
+            rows[-1]["flush_denormals"] = True
     return {"jobs": rows,
             "commits": sorted({r["git_commit"] for r in rows if r["git_commit"]}),
             "git_dirty": any(bool(r["git_dirty"]) for r in rows)}
@@ -347,7 +349,25 @@ def _provenance_lines(summary: Mapping[str, Any]) -> str:
     lines += [f"* `{c[:12]}`: {len(ids)} job(s)" for c, ids in sorted(jobs.items())]
     if dirty:
         lines.append("* some ran on a tree with uncommitted changes (git_dirty)")
+    mixed = _mixed_arithmetic(summary)
+    if mixed:
+        lines.append("\nTrained with flushed denormals (`ddpg.flush_denormals`; it changes "
+                     "values below 1.2e-38 only) beside IEEE-trained seeds of the same "
+                     "(config, method): " + ", ".join(f"`{j}`" for j in mixed))
     return "\n".join(lines) + "\n"
+
+
+def _mixed_arithmetic(summary: Mapping[str, Any]) -> list[str]:
+    """The flushed training jobs of every (config, method) whose jobs mix flushed and IEEE
+    arithmetic (a plan's ``flushed_groups``); empty where each uses one kind throughout."""
+    out = []
+    for by in summary.values():
+        for e in by.values():
+            rows = e.get("provenance", {}).get("jobs", [])
+            flushed = [r["job"] for r in rows if r.get("flush_denormals")]
+            if flushed and len(flushed) < len(rows):
+                out += flushed
+    return out
 
 
 def _p(x: float | None) -> str:

@@ -241,3 +241,40 @@ def test_only_naming_no_job_is_refused():
 
     with pytest.raises(ConfigError, match="'evaluate/nope/\\*' matches no job"):
         select_jobs(build_jobs(Plan()), ["evaluate/nope/*"])
+
+
+def test_a_flushed_group_changes_its_own_jobs_only():
+    plain = {j.id: j for j in build_jobs(Plan(configs=("example1",), seeds=6, batch_seeds=3))}
+    plan = Plan(configs=("example1",), seeds=6, batch_seeds=3,
+                flushed_groups=("example1/uniform/s3-5",))
+    jobs = {j.id: j for j in build_jobs(plan)}
+    assert jobs.keys() == plain.keys()
+    group = {"train/example1/uniform/s3-5", "crossval/example1/uniform/s3-5"} | {
+        f"evaluate/example1/uniform/s{s}" for s in (3, 4, 5)}
+    for jid, j in jobs.items():
+        assert (j.key != plain[jid].key) == (jid in group), jid
+        assert bool(j.params.get("config", {}).get("ddpg", {}).get("flush_denormals")) == (
+            jid in group and j.kind != "crossval"), jid
+    t = jobs["train/example1/uniform/s3-5"]
+    assert t.params["run"] != plain[t.id].params["run"]     # its own run directory
+    assert jobs["crossval/example1/uniform/s3-5"].params["run"] == t.params["run"]
+
+
+def test_a_flushed_group_that_the_plan_lacks_is_refused():
+    with pytest.raises(ConfigError, match=r"--flush-group example1/uniform/s1-2: the plan has "
+                                          r"no such training group .*example1/uniform/s0-2"):
+        build_jobs(Plan(configs=("example1",), seeds=3, batch_seeds=3,
+                        flushed_groups=("example1/uniform/s1-2",)))
+
+
+def test_flush_group_on_the_command_line():
+    from ltlcert.cli import build_parser
+    from ltlcert.commands.reproduce import command_line, plan_from_args
+
+    args = build_parser().parse_args(["reproduce", "--seeds", "6", "--batch-seeds", "3",
+                                      "--flush-group", "example1/fixed/s3-5",
+                                      "--flush-group", "example2/uniform/s0-2"])
+    assert plan_from_args(args).flushed_groups == ("example1/fixed/s3-5",
+                                                   "example2/uniform/s0-2")
+    assert command_line(args).endswith(
+        "--flush-group example1/fixed/s3-5 --flush-group example2/uniform/s0-2")

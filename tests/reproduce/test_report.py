@@ -8,7 +8,8 @@ import pytest
 from scipy.stats import binomtest, ttest_ind
 
 from ltlcert.reproduce.jobs import Plan, build_jobs
-from ltlcert.reproduce.report import format_table, markdown_tables, summarize
+from ltlcert.reproduce.report import (_provenance_lines, format_table, markdown_tables,
+                                      summarize)
 from ltlcert.reproduce.runner import _atomic_json, job_dir
 from ltlcert.reproduce.stats import clopper_pearson, mean_std, newcombe_difference
 
@@ -26,9 +27,9 @@ CROSSVAL = {"n": 30, "abstraction_pmax_mean": 1.0, "abstraction_p_star_mean": 0.
                  "agreement_ddpg_vs_pstar": 0.8, "critic_vs_exact_spearman": None}]}
 
 
-def _fake(work, crossval=False):
+def _fake(work, crossval=False, flushed=()):
     jobs = build_jobs(Plan(configs=("example1",), seeds=2, steps=1000, audit=False,
-                           crossval=crossval))
+                           crossval=crossval, flushed_groups=flushed))
     for j in jobs:
         if j.kind == "evaluate":
             k30, k1000 = RESULTS[j.params["method"], j.params["seed"]]
@@ -190,3 +191,22 @@ def test_label_counts_finished_seeds_not_planned_ones(tmp_path):
         if j.kind == "evaluate":
             mark_done(tmp_path, j)
     assert label() is None
+
+
+def test_seeds_trained_with_flushed_denormals_are_listed_where_they_mix(tmp_path):
+    meta = {"quick": False, "label": None, "command": "c", "git_commit": "x", "versions": {}}
+    plain = summarize(_fake(tmp_path / "a"), tmp_path / "a", meta)
+    assert "flushed denormals" not in _provenance_lines(plain)
+    assert all("flush_denormals" not in r for by in plain.values() for e in by.values()
+               for r in e["provenance"]["jobs"])      # old records keep their shape
+    s = summarize(_fake(tmp_path / "b", flushed=("example1/uniform/s1",)), tmp_path / "b",
+                  meta)
+    rows = s["example1"]["uniform"]["provenance"]["jobs"]
+    assert [r.get("flush_denormals", False) for r in rows] == [False, True]
+    text = _provenance_lines(s)
+    assert "Trained with flushed denormals" in text and "`train/example1/uniform/s1`" in text
+    assert "`train/example1/uniform/s0`" not in text.split("flushed denormals")[1]
+    # Every seed of a (config, method) flushed: one arithmetic throughout, nothing listed.
+    both = ("example1/uniform/s0", "example1/uniform/s1")
+    s = summarize(_fake(tmp_path / "c", flushed=both), tmp_path / "c", meta)
+    assert "Trained with flushed denormals" not in _provenance_lines(s)
