@@ -50,28 +50,56 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
                  r_gs: Sequence[float] | None = None, *, grid: Grid | None = None,
                  hold: int = AUDIT_HOLD, samples: int = 8, seed: int = 0,
                  trap_semantics: str = "terminate", out_dir: str | Path | None = None,
-                 quantitative: bool = True, reward_kind: str | None = None) -> dict:
+                 quantitative: bool = True, reward_kind: str | None = None,
+                 ddpg_gamma: float | None = None) -> dict:
     """Audit a config; with ``out_dir`` write ``audit_<name>.json`` and ``audit_<name>.png``
     (``audit_<name>_potential.*`` for the potential reward).
 
     Default r_g sweep: the config's r_g divided by 10, itself, and times 10. ``reward_kind``
     defaults to the config's ``reward.kind``.
+
+    ``ddpg_gamma``: audit the objective of DDPG, whose discount applies per Δt step, instead
+    of sweeping ``gammas``: one abstract step spans ``hold`` Δt steps, so it is discounted by
+    ddpg_gamma ** hold and its distance reward is r_n d · Σ_{k<hold} ddpg_gamma^k, the
+    discounted cost of the Δt steps it spans (d from the cell centre, as everywhere in the
+    abstraction); r_g and r_d are paid once per event in both. With the abstract step's own
+    r_n, the distance cost weighs ~hold times less against r_g and r_d than in training
+    (``time_scale`` in the result records the values).
     """
     from ltlcert.certify.plots import audit_figure
 
     inst, ab = config_instance(cfg, grid, hold=hold, samples=samples, seed=seed,
                                trap_semantics=trap_semantics)
+    if ddpg_gamma is not None:
+        gammas, inst = _ddpg_time_scale(inst, float(ddpg_gamma), hold)
     paper = inst.meta["paper_r_g"]
     r_gs = [paper / 10, paper, paper * 10] if r_gs is None else list(r_gs)
     kind = cfg.reward.kind if reward_kind is None else reward_kind
     res = audit_instance(inst, gammas, r_gs, quantitative=quantitative, keep_maps=True,
                          reward_kind=kind, shaping=cfg.reward.shaping)
+    if ddpg_gamma is not None:
+        res["time_scale"] = inst.meta["time_scale"]
     if out_dir is not None:
         out = Path(out_dir)
         name = inst.name if kind == "paper" else f"{inst.name}_{kind}"
         res["figure"] = str(audit_figure(res, inst, ab, out / f"audit_{name}.png"))
         res["json"] = str(write_json(res, out / f"audit_{name}.json", cfg.to_dict()))
     return res
+
+
+def _ddpg_time_scale(inst: Instance, gamma: float, hold: int) -> tuple[list[float], Instance]:
+    """The discount and the instance of DDPG's per-Δt-step objective (:func:`audit_config`)."""
+    from dataclasses import replace
+
+    from ltlcert.errors import ConfigError
+
+    if not 0.0 < gamma < 1.0:
+        raise ConfigError(f"--ddpg-gamma must lie in (0, 1), got {gamma}")
+    spans = float(sum(gamma ** k for k in range(hold)))
+    scale = {"ddpg_gamma": gamma, "hold": hold, "gamma": gamma ** hold,
+             "r_n_per_step": inst.r_n, "r_n_per_abstract_step": inst.r_n * spans}
+    return [gamma ** hold], replace(inst, r_n=inst.r_n * spans,
+                                    meta={**inst.meta, "time_scale": scale})
 
 
 def audit(config, gammas: Sequence[float] = DEFAULT_GAMMAS, r_gs: Sequence[float] | None = None,

@@ -34,8 +34,13 @@ def register(subparsers) -> None:
     p.add_argument("config", nargs="?", metavar="CONFIG", help="experiment TOML file")
     p.add_argument("--example", choices=("lure", "detour", "gamble"),
                    help="audit a hand-made instance instead of a config")
-    p.add_argument("--gammas", default="0.5,0.8,0.9,0.95,0.98,0.99,0.995",
-                   help="comma-separated discount factors")
+    p.add_argument("--gammas", default=None,
+                   help="comma-separated discount factors per abstract step "
+                        "(0.5,0.8,0.9,0.95,0.98,0.99,0.995)")
+    p.add_argument("--ddpg-gamma", type=float, default=None, metavar="G",
+                   help="instead of --gammas: audit DDPG's objective with discount G per Δt "
+                        "step — γ = G**hold per abstract step and r_n scaled by the Δt steps "
+                        "it spans (a config only)")
     p.add_argument("--rg", default=None, help="comma-separated r_g values "
                                               "(default: config r_g ×0.1, ×1, ×10)")
     p.add_argument("--grid", default="24x24x12", metavar="NXxNYxNT", help="cells (24x24x12)")
@@ -47,13 +52,16 @@ def register(subparsers) -> None:
     p.add_argument("--reward-kind", choices=("paper", "potential"), default=None,
                    help="reward to audit: R_p (paper) or the potential reward of issue 14 "
                         "(default: the config's reward.kind; paper for --example)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config value (dotted key, e.g. --set reward.r_d=-100)")
     p.add_argument("--out-dir", default=None, help="write audit_<name>.json/.png here")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    gammas = _floats(args.gammas, "--gammas")
+    gammas = _floats("0.5,0.8,0.9,0.95,0.98,0.99,0.995" if args.gammas is None else args.gammas,
+                     "--gammas")
     r_gs = None if args.rg is None else _floats(args.rg, "--rg")
     _check_inputs(args)
     res = (_audit_example if args.example else _audit_config)(args, gammas, r_gs)
@@ -74,6 +82,11 @@ def _check_inputs(args) -> None:
                           f"--example {args.example})")
     if not args.example and not args.config:
         raise ConfigError("ltlcert audit needs CONFIG or --example")
+    if args.example and args.set:
+        raise ConfigError("--set overrides a config's values; --example has no config")
+    if args.ddpg_gamma is not None and (args.gammas is not None or args.example):
+        raise ConfigError("--ddpg-gamma sets the discount of a config's audit itself: give "
+                          "it without --gammas and without --example")
     if args.out_dir:
         from ltlcert.outputs import output_dir
 
@@ -97,13 +110,13 @@ def _audit_example(args, gammas: list[float], r_gs: list[float] | None) -> dict:
 def _audit_config(args, gammas: list[float], r_gs: list[float] | None) -> dict:
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.certify.paper import audit_config
-    from ltlcert.config import load_config
+    from ltlcert.config import load_config, parse_override
 
-    cfg = load_config(args.config)
+    cfg = load_config(args.config, dict(parse_override(t) for t in args.set))
     grid = parse_grid(args.grid, tuple(cfg.workspace.bounds))
     return audit_config(cfg, gammas, r_gs, grid=grid, hold=args.hold, samples=args.samples,
                         trap_semantics=args.trap_semantics, out_dir=args.out_dir,
-                        reward_kind=args.reward_kind)
+                        reward_kind=args.reward_kind, ddpg_gamma=args.ddpg_gamma)
 
 
 def _print(res: dict) -> None:
@@ -113,6 +126,11 @@ def _print(res: dict) -> None:
     print(f"{res['name']}: {res['states']} product states, {res['satisfiable']} satisfiable")
     print(f"  hypotheses: H_A {cell(a['H_A'])}, H_P {cell(res['H_P'])}, Proposition P "
           f"{cell(a['proposition_P'])}; H_C fails at {res['H_C_fails_at']} states")
+    if "time_scale" in res:
+        t = res["time_scale"]
+        print(f"  DDPG's objective: γ = {t['ddpg_gamma']} per Δt step = {t['gamma']:.6g} per "
+              f"abstract step of {t['hold']} Δt steps; r_n = {t['r_n_per_step']} per Δt "
+              f"step = {t['r_n_per_abstract_step']:.6g} per abstract step")
     print("  constants: " + ", ".join(f"{k} = {cell(v)}" for k, v in res["constants"].items()))
     if res["reward_kind"] != "paper":
         print(f"  reward: {res['reward_kind']}; Theorem C constants: "
