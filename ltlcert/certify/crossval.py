@@ -77,12 +77,20 @@ def _spearman(a: np.ndarray, b: np.ndarray) -> float | None:
 
 
 def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
-             out_dir=None, horizon: int | None = None) -> dict:
+             out_dir=None, horizon: int | None = None, time_scale: bool = False) -> dict:
     """Cross-validate the run in ``run_dir``; writes ``crossval.json``/``crossval.png`` to
     ``out_dir`` (default: the run directory). Returns the JSON-ready summary.
 
     ``grid``: a :class:`~ltlcert.abstraction.grid.Grid`, or its size (nx, ny, nt) over the
-    run's workspace (default :data:`CROSSVAL_GRID`)."""
+    run's workspace (default :data:`CROSSVAL_GRID`).
+
+    ``time_scale``: pay R_p's distance term per abstract step as the discounted sum over the
+    ``hold`` Δt steps it spans, r_n d Σ_{k<hold} γ_DDPG^k, as DDPG's objective does (findings
+    F8; ``audit_config(..., ddpg_gamma=)``). False (the reproduction's jobs) pays r_n d once
+    per abstract step, which weighs the distance ~hold× less against r_g and r_d. The
+    potential reward has no distance term, so it is the same either way."""
+    import dataclasses
+
     import torch
 
     from ltlcert.abstraction.grid import Grid
@@ -106,7 +114,11 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
     task = build_task(cfg)
     hold = AUDIT_HOLD if hold is None else hold
     horizon = cfg.evaluation.horizon if horizon is None else horizon
-    gamma = DDPGConfig.from_dict(meta["ddpg"]).gamma ** hold
+    step_gamma = DDPGConfig.from_dict(meta["ddpg"]).gamma
+    gamma = step_gamma ** hold
+    if time_scale:
+        task = dataclasses.replace(task, r_n=task.r_n * sum(step_gamma ** k
+                                                            for k in range(hold)))
     if not isinstance(grid, Grid):     # a size (nx, ny, nt) or None: over the workspace
         grid = Grid(*(CROSSVAL_GRID if grid is None else grid),
                     bounds=tuple(cfg.workspace.bounds))
@@ -140,6 +152,8 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
            "grid": inst.meta["grid"], "sets": {}}
     if task.reward_kind != "paper":
         out["reward_kind"] = task.reward_kind
+    if time_scale:
+        out["r_n_per_abstract_step"] = task.r_n
     seeds = [int(meta.get("seed", 0)) + k for k in range(agent.n_members)]
     maps = {}
     for name, states in (("initial_states", eval_states), ("map", map_states)):

@@ -1,6 +1,7 @@
 """``ltlcert crossval`` on a batched run: one row per seed, each matching that seed alone."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -143,3 +144,20 @@ def test_a_potential_run_is_compared_with_the_potential_objective(tmp_path, monk
         {**meta["experiment"], "reward": {k: v for k, v in meta["experiment"]["reward"].items()
                                           if k not in ("kind", "shaping")}})), cfg.episode, gamma)
     assert not np.allclose(optimal_policy(rp.mdp, rp.reward, gamma).values[:-1][x0], seen[0])
+
+
+def test_time_scale_pays_the_distance_of_every_held_step(tmp_path):
+    """The committed patrol policy (R_p, r_d = −10): at the crossval jobs' time scale π*
+    satisfies φ from most states; with R_p's distance cost at DDPG's time scale it enters c
+    from every one (findings F8), while DDPG's own success does not depend on the scale."""
+    run = Path("experiments/results/patrol_paper/archive/runs/"
+               "example5_patrol-uniform-s0-2-08ca5fc8")
+    job = crossval(run, grid=(10, 10, 6), map_size=2, horizon=40, out_dir=tmp_path / "a")
+    ddpg = crossval(run, grid=(10, 10, 6), map_size=2, horizon=40, out_dir=tmp_path / "b",
+                    time_scale=True)
+    assert "r_n_per_abstract_step" not in job
+    assert ddpg["r_n_per_abstract_step"] == pytest.approx(-0.1 * (1 - 0.99 ** 4) / 0.01)
+    a, b = job["sets"]["initial_states"], ddpg["sets"]["initial_states"]
+    assert a["abstraction_p_star_mean"] > 0.5 and b["abstraction_p_star_mean"] == 0.0
+    assert [m["ddpg_success"] for m in a["members"]] == [m["ddpg_success"]
+                                                          for m in b["members"]]
