@@ -190,6 +190,10 @@ class RewardConfig:
     """The potential reward's shaping scale κ (Φ = κ r_g (levels done − d/D)/(H + 1),
     ``ltlcert.automata.reward_kinds``; 1: Φ spans the optimal value's range [0, r_g]);
     0: none."""
+    distance: str = "euclidean"
+    """d(x, E) of the guidance (R_p's r_n d and Φ): "euclidean" (the paper's) or "geodesic",
+    the shortest path to E that enters no position whose label leads to a trap
+    (``ltlcert.envs.geodesic``)."""
 
     @classmethod
     def parse(cls, d: dict, key: str) -> "RewardConfig":
@@ -208,7 +212,10 @@ class RewardConfig:
         if kind == "paper" and "shaping" in d:
             raise ConfigError(f"{key}.shaping applies to reward.kind = 'potential' only "
                               f"(reward.kind is 'paper')")
-        return cls(r_g, r_n, r_d, df, kind, shaping)
+        from ltlcert.envs.task import DISTANCES
+
+        distance = _choice(f"{key}.distance", d.get("distance", "euclidean"), DISTANCES)
+        return cls(r_g, r_n, r_d, df, kind, shaping, distance)
 
     def to_dict(self) -> dict:
         out = {"r_g": self.r_g, "r_n": self.r_n, "r_d": self.r_d,
@@ -216,6 +223,8 @@ class RewardConfig:
         if self.kind != "paper":   # absent when default: finished runs keep their job keys
             out["kind"] = self.kind
             out["shaping"] = self.shaping
+        if self.distance != "euclidean":   # likewise
+            out["distance"] = self.distance
         return out
 
 

@@ -37,6 +37,8 @@ def config_instance(cfg, grid: Grid | None = None, *, hold: int = AUDIT_HOLD,
     prod = product(ab.mdp, task.ldba, states=np.arange(ab.mdp.n_states))
     ann = task.annotated
     dist = workspace_distances(ann, ws, ab.centres[:, :2])
+    if task.geodesic is not None:      # reward.distance = "geodesic": the env's own d
+        dist = task.geodesic.table(ab.centres[:, :2], dist)
     meta = {"config": getattr(cfg, "name", None), "formula": str(task.formula),
             "grid": [grid.nx, grid.ny, grid.nt], "hold": hold, "samples": samples,
             "seed": seed, "paper_r_g": task.r_g,

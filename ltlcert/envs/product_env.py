@@ -262,7 +262,10 @@ class ProductEnv:
         """d(x, E(q, V)) for each row: (N,) (0 where E is empty)."""
         d = box_distance(xy[:, None, :], self._e_lo[v, q], self._e_hi[v, q])
         d = np.where(self._e_valid[v, q], d, np.inf).min(axis=1)
-        return np.where(self._e_any[v, q], d, 0.0)
+        d = np.where(self._e_any[v, q], d, 0.0)
+        if self.task.geodesic is not None:     # around the traps (reward.distance)
+            d = self.task.geodesic.distance(xy, q, v, d)
+        return d
 
     def potential(self, state: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Φ(s, q, V) of the potential reward, (N,) (0 at traps; all 0 for R_p)."""

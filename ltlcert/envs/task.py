@@ -9,13 +9,18 @@ letters"). ``build_task(cfg)`` does the same from an experiment config.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 from ltlcert.envs.car import DT, INTEGRATORS
 from ltlcert.envs.workspace import Workspace
 from ltlcert.errors import ConfigError
 
-__all__ = ["Task", "make_task", "build_task", "check_formula_regions"]
+__all__ = ["Task", "make_task", "build_task", "check_formula_regions", "DISTANCES"]
+
+#: d(x, E) of the guidance: straight-line, or around the automaton's traps
+#: (``ltlcert.envs.geodesic``).
+DISTANCES = ("euclidean", "geodesic")
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,6 +36,8 @@ class Task:
     r_g, r_n, r_d : float — reward for a marked edge, factor of the distance to E, trap reward.
     reward_kind : str — "paper" (R_p) or "potential" (``ltlcert.automata.reward_kinds``).
     shaping : float — the potential reward's shaping scale κ.
+    distance : str — d(x, E) of the guidance, "euclidean" (the paper's) or "geodesic" (around
+        the traps, ``ltlcert.envs.geodesic``); the same for R_p's r_n d and for Φ.
     dt : float — simulation step Δt.
     integrator : str — "rk4" (default), "euler" or "exact".
     """
@@ -46,6 +53,7 @@ class Task:
     integrator: str = "rk4"
     reward_kind: str = "paper"
     shaping: float = 1.0
+    distance: str = "euclidean"
 
     def __post_init__(self) -> None:
         from ltlcert.automata.reward_kinds import REWARD_KINDS
@@ -55,6 +63,9 @@ class Task:
                               f"got {self.reward_kind!r}")
         if not (self.shaping >= 0 and self.shaping < float("inf")):
             raise ConfigError(f"reward.shaping must be ≥ 0 and finite, got {self.shaping!r}")
+        if self.distance not in DISTANCES:
+            raise ConfigError(f"reward.distance must be one of {DISTANCES}, "
+                              f"got {self.distance!r}")
         if self.integrator not in INTEGRATORS:
             raise ConfigError(f"dynamics.integrator must be one of {INTEGRATORS}, "
                               f"got {self.integrator!r}")
@@ -65,6 +76,16 @@ class Task:
     @property
     def aps(self) -> tuple[str, ...]:
         return self.ldba.aps
+
+    @cached_property
+    def geodesic(self):
+        """The task's :class:`~ltlcert.envs.geodesic.GeodesicDistance` (built once, on first
+        use; None for the Euclidean distance)."""
+        if self.distance != "geodesic":
+            return None
+        from ltlcert.envs.geodesic import GeodesicDistance
+
+        return GeodesicDistance(self)
 
 
 def _formula_aps(formula: Any) -> frozenset[str]:
@@ -87,7 +108,8 @@ def check_formula_regions(formula: Any, workspace: Workspace, key: str = "task.f
 def make_task(formula: Any, workspace: Workspace, *, r_g: float = 50.0, r_n: float = -0.1,
               r_d: float = -10.0, dt: float = DT, integrator: str = "rk4",
               ldba: Any = None, annotated: Any = None, max_states: int = 10_000,
-              reward_kind: str = "paper", shaping: float = 1.0) -> Task:
+              reward_kind: str = "paper", shaping: float = 1.0,
+              distance: str = "euclidean") -> Task:
     """Translate and annotate ``formula`` over the workspace's realizable letters.
 
     Pass ``ldba`` (and optionally ``annotated``) to use a hand-built automaton instead.
@@ -102,7 +124,7 @@ def make_task(formula: Any, workspace: Workspace, *, r_g: float = 50.0, r_n: flo
 
         annotated = annotate(ldba, workspace.realizable_letters(ldba.aps))
     return Task(formula, ldba, annotated, workspace, float(r_g), float(r_n), float(r_d),
-                float(dt), integrator, reward_kind, float(shaping))
+                float(dt), integrator, reward_kind, float(shaping), distance)
 
 
 def build_task(cfg: Any) -> Task:
@@ -111,4 +133,5 @@ def build_task(cfg: Any) -> Task:
     return make_task(cfg.task.formula, ws, r_g=cfg.reward.r_g, r_n=cfg.reward.r_n,
                      r_d=cfg.reward.r_d, dt=cfg.dynamics.dt,
                      integrator=cfg.dynamics.integrator, max_states=cfg.task.max_states,
-                     reward_kind=cfg.reward.kind, shaping=cfg.reward.shaping)
+                     reward_kind=cfg.reward.kind, shaping=cfg.reward.shaping,
+                     distance=cfg.reward.distance)
