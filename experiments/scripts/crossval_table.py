@@ -1,13 +1,13 @@
-"""Print the README's cross-validation table (seed 0 of every run) from a reproduction's work
-directory.
+"""Print the README's cross-validation table (seed 0 of every run) from a committed archive.
 
-    python experiments/scripts/crossval_table.py [WORK_DIR] [SUMMARY_JSON]
+    python experiments/scripts/crossval_table.py [ARCHIVE]
 
-WORK_DIR (default ``runs/reproduce``) holds ``crossval/<run>/crossval.json`` for every trained
-run. SUMMARY_JSON (default ``experiments/results/summary.json``) names the runs. The script
-prints one row per (config, method): the seed-0 member's DDPG success on the 30 evaluation
-states and on the map, the success of the abstraction's π* driving the car, and the Spearman
-correlation between the critic and the exact shaped value.
+ARCHIVE (default ``experiments/results/archive``) holds the finished crossval jobs,
+``jobs/crossval/<config>/<method>/<seed group>/result.json``. The script prints one row per
+(config, method): the seed-0 member's DDPG success on the 30 evaluation states and on the
+map, the success of the abstraction's π* driving the car, and the Spearman correlation
+between the critic and the exact shaped value; then, over every committed crossval job, the
+least Pmax, P_π* and π*-controller success on the 30 states.
 """
 
 from __future__ import annotations
@@ -44,23 +44,37 @@ def row(stem: str, method: str, result: dict) -> list[str]:
             f"{rho(a)} / {rho(b)}"]
 
 
-def rows(work: Path, summary: dict) -> list[list[str]]:
-    out = []
-    for stem in sorted(summary):
-        for method in METHODS:
-            runs = {r["run"] for r in summary[stem][method].get("crossval", []) if r["seed"] == 0}
-            for run in sorted(runs):
-                path = work / "crossval" / run / "crossval.json"
-                out.append(row(stem, method, json.loads(path.read_text())))
+def results(archive: Path) -> dict[tuple[str, str], list[dict]]:
+    """{(config, method): [crossval result of each seed group, in seed order]}."""
+    out: dict[tuple[str, str], list[dict]] = {}
+    for path in sorted((archive / "jobs" / "crossval").glob("*/*/s*/result.json"),
+                       key=lambda p: (p.parts[-4], p.parts[-3],
+                                      int(p.parts[-2][1:].split("-")[0]))):
+        out.setdefault((path.parts[-4], path.parts[-3]), []).append(
+            json.loads(path.read_text())["result"])
     return out
+
+
+def rows(found: dict[tuple[str, str], list[dict]]) -> list[list[str]]:
+    return [row(stem, method, groups[0]) for (stem, method), groups in sorted(found.items())
+            if method in METHODS and any(m["seed"] == 0 for m in
+                                         groups[0]["sets"]["initial_states"]["members"])]
+
+
+def least(found: dict[tuple[str, str], list[dict]]) -> str:
+    sets = [g["sets"]["initial_states"] for groups in found.values() for g in groups]
+    seeds = sum(len(s["members"]) for s in sets)
+    return (f"{len(sets)} crossval jobs ({seeds} seeds), 30 states: least Pmax "
+            f"{min(s['abstraction_pmax_mean'] for s in sets):.6f}, least P_π* "
+            f"{min(s['abstraction_p_star_mean'] for s in sets):.6f}, least π* success on the "
+            f"car {pct(min(s['abstraction_controller_success'] for s in sets))}\n")
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    work = Path(argv[0] if argv else "runs/reproduce")
-    summary_path = Path(argv[1] if len(argv) > 1 else "experiments/results/summary.json")
-    summary = json.loads(summary_path.read_text())
-    print(format_table(HEADER, rows(work, summary)), end="")
+    found = results(Path(argv[0] if argv else "experiments/results/archive"))
+    print(format_table(HEADER, rows(found)), end="")
+    print(least(found), end="")
     return 0
 
 
