@@ -57,9 +57,7 @@ def _run(args) -> int:
     seeds = recheck(archive, "eval", args.configs)
     if not seeds:
         raise ConfigError(f"{archive}: no committed policy with an evaluation record")
-    print(f"{len(seeds)} committed seed(s) of {len({s.run for s in seeds})} run(s) simulated "
-          f"again from their initial states: every state's outcome equals its committed "
-          f"record.\n")
+    print(_recheck_summary(seeds))
     rows, configs, traces = [], {}, {}
     for stem in dict.fromkeys(s.stem for s in seeds):
         for method in METHODS:
@@ -83,6 +81,29 @@ def _run(args) -> int:
                              "\n(committed policies, every seed)")
     print(f"Figure 1: {path}")
     return 0
+
+
+def _recheck_summary(seeds) -> str:
+    """What the re-simulation showed: equal records, and those made on another CPU model."""
+    from ltlcert.outputs import cpu_model
+
+    other = [s for s in seeds if s.record_cpu is not None and s.record_cpu != cpu_model()]
+    same = len(seeds) - len(other)
+    lines = [f"{len(seeds)} committed seed(s) of {len({s.run for s in seeds})} run(s) simulated "
+             f"again from their initial states on this CPU ({cpu_model()}): each of the "
+             f"{same} recorded on this CPU model equals its committed record state for state."]
+    if other:
+        cpus = ", ".join(sorted({s.record_cpu for s in other}))
+        diff = [s for s in other if s.differing]
+        n = sum(s.n for s in other)
+        lines.append(
+            f"{len(other)} were recorded on another CPU model ({cpus}); float32 kernels round "
+            f"differently there, so they are compared, not held to equality: "
+            f"{sum(s.differing for s in other)} of their {n} states differ in some outcome "
+            f"(success, first accepting step, trapped or final state), in {len(diff)} seed(s)"
+            + (": " + ", ".join(f"{s.stem}/{s.method}/s{s.seed} ({s.differing})" for s in diff)
+               if diff else "") + ". The table shows this machine's simulations.")
+    return "\n".join(lines) + "\n"
 
 
 def _config_data(archive: Path, run: str) -> dict:

@@ -6,6 +6,13 @@ the record's horizon, and compares every state's outcome (success, first accepti
 trapped, final automaton state) with the committed one. A difference is an
 :class:`~ltlcert.errors.ArchiveMismatchError`: the committed numbers would not be what the
 committed policies do. ``make demo`` runs it on the 30 states of every config.
+
+Bit-for-bit equality is a claim about one instruction set: torch's float32 kernels round
+differently on different CPUs (the committed records were made on Intel Xeons and on AMD
+EPYCs), and a closed loop of 600 steps can turn a last-bit difference into a different first
+accepting step. So a record is held to equality only where this machine's CPU model is the
+one its run was trained and evaluated on (the training job's ``cpu``); elsewhere the
+differing states are counted and reported, not raised.
 """
 
 from __future__ import annotations
@@ -35,6 +42,8 @@ class RecheckedSeed:
     successes: int
     n: int
     traces: list[dict[str, Any]] = field(default_factory=list)
+    record_cpu: str | None = None   #: CPU model the record was made on (None: unknown)
+    differing: int = 0              #: states whose outcome differs (another CPU only)
 
     @property
     def rate(self) -> float:
@@ -62,18 +71,33 @@ def committed_records(archive: Path, configs: Iterable[str] | None = None
     return out
 
 
+def record_cpus(archive: Path) -> dict[str, str]:
+    """{run name: CPU model its training job ran on} from the archive's training records."""
+    out = {}
+    for path in Path(archive).glob("jobs/train/*/*/s*/result.json"):
+        res = json.loads(path.read_text())
+        if "run" in res and res.get("cpu"):
+            out[res["run"]] = res["cpu"]
+    return out
+
+
 def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] | None = None,
-            starts: bool = True) -> list[RecheckedSeed]:
+            starts: bool = True, cpu: str | None = None) -> list[RecheckedSeed]:
     """Simulate every committed seed of ``archive`` on its ``set_name`` states again and
     compare with its record; returns the re-simulated seeds.
 
-    Raises ArchiveMismatchError naming the record and the first differing state."""
+    ``cpu`` is this machine's CPU model (default :func:`ltlcert.outputs.cpu_model`). Raises
+    ArchiveMismatchError naming the record and the first differing state, for a record made
+    on this CPU model (or on an unknown one); a record made on another CPU model only
+    counts its differing states (``RecheckedSeed.differing``)."""
+    from ltlcert.outputs import cpu_model
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.envs import initial_states
     from ltlcert.rl.evaluate import evaluate
     from ltlcert.rl.train import load_agent
 
     archive = Path(archive)
+    here, made_on = cpu or cpu_model(), record_cpus(archive)
     agents: dict[str, Any] = {}
     out = []
     for stem, method, res in committed_records(archive, configs):
@@ -86,14 +110,31 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
         member = agent.member(int(res["member"]))
         r = evaluate(member, task, states=initial_states(task.workspace, int(n), int(seed)),
                      horizon=int(res["horizon"]), seeds=[res["seed"]])
-        _compare(r.records()[0], res[set_name], f"{stem}/{method}/s{res['seed']}", set_name)
+        where, record_cpu = f"{stem}/{method}/s{res['seed']}", made_on.get(res["run"])
+        if record_cpu is None or record_cpu == here:
+            _compare(r.records()[0], res[set_name], where, set_name)
+            differing = 0
+        else:
+            differing = _differing(r.records()[0], res[set_name], where, set_name)
         traces = []
         if starts and cfg.evaluation.starts:
             traces = evaluate(member, task, states=np.asarray(cfg.evaluation.starts, float),
                               horizon=int(res["horizon"])).traces()[0]
         out.append(RecheckedSeed(stem, method, int(res["seed"]), res["run"],
-                                 int(r.success.sum()), int(r.success.size), traces))
+                                 int(r.success.sum()), int(r.success.size), traces,
+                                 record_cpu, differing))
     return out
+
+
+def _differing(new: dict[str, list[int]], old: dict[str, list[int]], where: str,
+               set_name: str) -> int:
+    """How many states' outcomes differ (any key); a record of another length is an error."""
+    if any(len(new[key]) != len(old[key]) for key in old):
+        raise ArchiveMismatchError(f"evaluate/{where}: the {set_name} record has "
+                                   f"{len(next(iter(old.values())))} states, the simulation "
+                                   f"{len(next(iter(new.values())))}")
+    n = len(next(iter(old.values())))
+    return sum(any(new[key][i] != old[key][i] for key in old) for i in range(n))
 
 
 def _compare(new: dict[str, list[int]], old: dict[str, list[int]], where: str,

@@ -158,3 +158,27 @@ def test_a_record_that_does_not_reproduce_is_an_error(reproduction, tmp_path, ca
     err = capsys.readouterr().err
     assert "evaluate/example1/fixed/s1: the committed policy does not reproduce its record: " \
            "eval state 3, first_accept" in err
+
+
+def test_a_record_made_on_another_cpu_is_compared_not_held_to_equality(reproduction, tmp_path,
+                                                                        capsys):
+    """float32 kernels round differently across instruction sets: a record whose run was
+    trained on another CPU model is counted state by state and reported, not an error; the
+    same tampered record made on this CPU model is the error of the test above."""
+    archive = tmp_path / "archive"
+    shutil.copytree(reproduction / "out" / "archive", archive)
+    path = archive / "jobs/evaluate/example1/fixed/s1/result.json"
+    rec = json.loads(path.read_text())
+    rec["eval"]["first_accept"][3] += 1 if rec["eval"]["first_accept"][3] >= 0 else 7
+    path.write_text(json.dumps(rec))
+    (train,) = archive.glob("jobs/train/example1/fixed/*/result.json")
+    job = json.loads(train.read_text())
+    job["cpu"] = "Some Other CPU"
+    train.write_text(json.dumps(job))
+    capsys.readouterr()
+    assert main(["demo", "--archive", str(archive), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "each of the 2 recorded on this CPU model equals its committed record" in out
+    assert ("2 were recorded on another CPU model (Some Other CPU)" in out
+            and "1 of their 10 states differ in some outcome" in out
+            and "in 1 seed(s): example1/fixed/s1 (1)" in out), out
