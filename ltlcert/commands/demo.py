@@ -13,6 +13,7 @@ and draws Figure 1 (trajectories from the paper's start points) into --out
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 __all__ = ["register"]
@@ -31,6 +32,8 @@ def register(subparsers) -> None:
                    help="where Figure 1 goes (runs/demo)")
     p.add_argument("--configs", nargs="+", default=None, metavar="CFG",
                    help="config stems to show (all in the archive)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="J",
+                   help="processes that simulate the seeds (CPU count)")
     p.set_defaults(func=_run)
 
 
@@ -53,8 +56,10 @@ def _run(args) -> int:
     from ltlcert.reproduce.recheck import recheck
     from ltlcert.reproduce.report import METHOD_NAMES, format_table
 
+    if args.jobs < 1:
+        raise ConfigError(f"--jobs must be ≥ 1, got {args.jobs}")
     archive = _archive(args.archive)
-    seeds = recheck(archive, "eval", args.configs)
+    seeds = recheck(archive, "eval", args.configs, jobs=args.jobs)
     if not seeds:
         raise ConfigError(f"{archive}: no committed policy with an evaluation record")
     print(_recheck_summary(seeds))

@@ -82,48 +82,83 @@ def record_cpus(archive: Path) -> dict[str, str]:
 
 
 def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] | None = None,
-            starts: bool = True, cpu: str | None = None) -> list[RecheckedSeed]:
+            starts: bool = True, cpu: str | None = None, jobs: int = 1
+            ) -> list[RecheckedSeed]:
     """Simulate every committed seed of ``archive`` on its ``set_name`` states again and
     compare with its record; returns the re-simulated seeds.
 
     ``cpu`` is this machine's CPU model (default :func:`ltlcert.outputs.cpu_model`). Raises
     ArchiveMismatchError naming the record and the first differing state, for a record made
     on this CPU model (or on an unknown one); a record made on another CPU model only
-    counts its differing states (``RecheckedSeed.differing``)."""
+    counts its differing states (``RecheckedSeed.differing``). ``jobs`` > 1 simulates the
+    seeds in that many spawned processes of one torch thread each (the records' own setting);
+    the comparison is the same."""
     from ltlcert.outputs import cpu_model
+
+    archive = Path(archive)
+    here, made_on = cpu or cpu_model(), record_cpus(archive)
+    records = committed_records(archive, configs)
+    tasks = [(str(archive), res["run"], int(res["member"]), int(res["seed"]), res["sets"][set_name],
+              int(res["horizon"]), starts) for _, _, res in records]
+    if jobs > 1 and len(tasks) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(jobs, len(tasks)), multiprocessing.get_context("spawn"),
+                                 initializer=_one_thread) as pool:
+            sims = list(pool.map(_simulate, tasks))
+    else:
+        sims = [_simulate(t) for t in tasks]
+    out = []
+    for (stem, method, res), (again, traces) in zip(records, sims):
+        where, record_cpu = f"{stem}/{method}/s{res['seed']}", made_on.get(res["run"])
+        if record_cpu is None or record_cpu == here:
+            _compare(again, res[set_name], where, set_name)
+            differing = 0
+        else:
+            differing = _differing(again, res[set_name], where, set_name)
+        out.append(RecheckedSeed(stem, method, int(res["seed"]), res["run"],
+                                 int(sum(again["success"])), len(again["success"]), traces,
+                                 record_cpu, differing))
+    return out
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _simulate(task: tuple) -> tuple[dict[str, list[int]], list[dict[str, Any]]]:
+    """(the seed's records on its states, its traces from the paper's start points)."""
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.envs import initial_states
     from ltlcert.rl.evaluate import evaluate
     from ltlcert.rl.train import load_agent
 
-    archive = Path(archive)
-    here, made_on = cpu or cpu_model(), record_cpus(archive)
-    agents: dict[str, Any] = {}
-    out = []
-    for stem, method, res in committed_records(archive, configs):
-        if res["run"] not in agents:
-            agents[res["run"]] = load_agent(archive / "runs" / res["run"])
-        agent, meta = agents[res["run"]]
-        cfg = config_from_dict(meta["experiment"])
-        task = build_task(cfg)
-        n, seed = res["sets"][set_name]
-        member = agent.member(int(res["member"]))
-        r = evaluate(member, task, states=initial_states(task.workspace, int(n), int(seed)),
-                     horizon=int(res["horizon"]), seeds=[res["seed"]])
-        where, record_cpu = f"{stem}/{method}/s{res['seed']}", made_on.get(res["run"])
-        if record_cpu is None or record_cpu == here:
-            _compare(r.records()[0], res[set_name], where, set_name)
-            differing = 0
-        else:
-            differing = _differing(r.records()[0], res[set_name], where, set_name)
-        traces = []
-        if starts and cfg.evaluation.starts:
-            traces = evaluate(member, task, states=np.asarray(cfg.evaluation.starts, float),
-                              horizon=int(res["horizon"])).traces()[0]
-        out.append(RecheckedSeed(stem, method, int(res["seed"]), res["run"],
-                                 int(r.success.sum()), int(r.success.size), traces,
-                                 record_cpu, differing))
-    return out
+    archive, run, member_index, seed, (n, state_seed), horizon, starts = task
+    agent, meta = _agent(archive, run, load_agent)
+    cfg = config_from_dict(meta["experiment"])
+    env_task = build_task(cfg)
+    member = agent.member(member_index)
+    r = evaluate(member, env_task, states=initial_states(env_task.workspace, int(n),
+                                                         int(state_seed)),
+                 horizon=horizon, seeds=[seed])
+    traces = []
+    if starts and cfg.evaluation.starts:
+        traces = evaluate(member, env_task, states=np.asarray(cfg.evaluation.starts, float),
+                          horizon=horizon).traces()[0]
+    return r.records()[0], traces
+
+
+_AGENTS: dict[tuple[str, str], Any] = {}
+
+
+def _agent(archive: str, run: str, load_agent) -> Any:
+    """The run's agent, loaded once per process."""
+    if (archive, run) not in _AGENTS:
+        _AGENTS[archive, run] = load_agent(Path(archive) / "runs" / run)
+    return _AGENTS[archive, run]
 
 
 def _differing(new: dict[str, list[int]], old: dict[str, list[int]], where: str,
