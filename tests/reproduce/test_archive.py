@@ -147,13 +147,20 @@ def test_demo_resimulates_the_committed_policies(reproduction, tmp_path, capsys)
     assert (tmp_path / "figure1_trajectories.png").stat().st_size > 1000
 
 
-def test_a_record_that_does_not_reproduce_is_an_error(reproduction, tmp_path, capsys):
+def _tampered_archive(reproduction, tmp_path):
+    """A copy of the archive whose record of example1/fixed/s1 has state 3's first accepting
+    step moved."""
     archive = tmp_path / "archive"
     shutil.copytree(reproduction / "out" / "archive", archive)
     path = archive / "jobs/evaluate/example1/fixed/s1/result.json"
     rec = json.loads(path.read_text())
     rec["eval"]["first_accept"][3] += 1 if rec["eval"]["first_accept"][3] >= 0 else 7
     path.write_text(json.dumps(rec))
+    return archive
+
+
+def test_a_record_that_does_not_reproduce_is_an_error(reproduction, tmp_path, capsys):
+    archive = _tampered_archive(reproduction, tmp_path)
     assert main(["demo", "--archive", str(archive), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "evaluate/example1/fixed/s1: the committed policy does not reproduce its record: " \
@@ -165,12 +172,7 @@ def test_a_record_made_on_another_cpu_is_compared_not_held_to_equality(reproduct
     """float32 kernels round differently across instruction sets: a record whose run was
     trained on another CPU model is counted state by state and reported, not an error; the
     same tampered record made on this CPU model is the error of the test above."""
-    archive = tmp_path / "archive"
-    shutil.copytree(reproduction / "out" / "archive", archive)
-    path = archive / "jobs/evaluate/example1/fixed/s1/result.json"
-    rec = json.loads(path.read_text())
-    rec["eval"]["first_accept"][3] += 1 if rec["eval"]["first_accept"][3] >= 0 else 7
-    path.write_text(json.dumps(rec))
+    archive = _tampered_archive(reproduction, tmp_path)
     (train,) = archive.glob("jobs/train/example1/fixed/*/result.json")
     job = json.loads(train.read_text())
     job["cpu"] = "Some Other CPU"
