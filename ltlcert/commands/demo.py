@@ -92,7 +92,7 @@ def _recheck_summary(seeds) -> str:
     """What the re-simulation showed: equal records, and those made on another CPU model."""
     from ltlcert.outputs import cpu_model
 
-    other = [s for s in seeds if s.record_cpu is not None and s.record_cpu != cpu_model()]
+    other = [s for s in seeds if not s.exact]
     same = len(seeds) - len(other)
     lines = [f"{len(seeds)} committed seed(s) of {len({s.run for s in seeds})} run(s) simulated "
              f"again from their initial states on this CPU ({cpu_model()}): each of the "

@@ -43,6 +43,7 @@ class RecheckedSeed:
     n: int
     traces: list[dict[str, Any]] = field(default_factory=list)
     record_cpu: str | None = None   #: CPU model the record was made on (None: unknown)
+    exact: bool = True              #: held to equality (the record's CPU model is this one)
     differing: int = 0              #: states whose outcome differs (another CPU only)
 
     @property
@@ -98,28 +99,31 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
     archive = Path(archive)
     here, made_on = cpu or cpu_model(), record_cpus(archive)
     records = committed_records(archive, configs)
-    tasks = [(str(archive), res["run"], int(res["member"]), int(res["seed"]), res["sets"][set_name],
-              int(res["horizon"]), starts) for _, _, res in records]
+    runs: dict[str, list[tuple]] = {}
+    for _, _, res in records:
+        runs.setdefault(res["run"], []).append(
+            (int(res["member"]), int(res["seed"]), res["sets"][set_name], int(res["horizon"])))
+    tasks = [(str(archive), run, members, starts) for run, members in runs.items()]
     if jobs > 1 and len(tasks) > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(min(jobs, len(tasks)), multiprocessing.get_context("spawn"),
                                  initializer=_one_thread) as pool:
-            sims = list(pool.map(_simulate, tasks))
+            per_run = list(pool.map(_simulate_run, tasks))
     else:
-        sims = [_simulate(t) for t in tasks]
+        per_run = [_simulate_run(t) for t in tasks]
+    done = {(run, m[0]): sim for (_, run, members, _), sims in zip(tasks, per_run)
+            for m, sim in zip(members, sims)}
+    sims = [done[res["run"], int(res["member"])] for _, _, res in records]
     out = []
     for (stem, method, res), (again, traces) in zip(records, sims):
         where, record_cpu = f"{stem}/{method}/s{res['seed']}", made_on.get(res["run"])
-        if record_cpu is None or record_cpu == here:
-            _compare(again, res[set_name], where, set_name)
-            differing = 0
-        else:
-            differing = _differing(again, res[set_name], where, set_name)
+        exact = record_cpu is None or record_cpu == here
+        differing = _differing(again, res[set_name], where, set_name, exact)
         out.append(RecheckedSeed(stem, method, int(res["seed"]), res["run"],
                                  int(sum(again["success"])), len(again["success"]), traces,
-                                 record_cpu, differing))
+                                 record_cpu, exact, differing))
     return out
 
 
@@ -129,45 +133,38 @@ def _one_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _simulate(task: tuple) -> tuple[dict[str, list[int]], list[dict[str, Any]]]:
-    """(the seed's records on its states, its traces from the paper's start points)."""
+def _simulate_run(task: tuple) -> list[tuple[dict[str, list[int]], list[dict[str, Any]]]]:
+    """Per member of one run: (its records on its states, its traces from the paper's start
+    points). The run's agent is loaded once."""
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.envs import initial_states
     from ltlcert.rl.evaluate import evaluate
     from ltlcert.rl.train import load_agent
 
-    archive, run, member_index, seed, (n, state_seed), horizon, starts = task
-    agent, meta = _agent(archive, run, load_agent)
+    archive, run, members, starts = task
+    agent, meta = load_agent(Path(archive) / "runs" / run)
     cfg = config_from_dict(meta["experiment"])
     env_task = build_task(cfg)
-    member = agent.member(member_index)
-    r = evaluate(member, env_task, states=initial_states(env_task.workspace, int(n),
-                                                         int(state_seed)),
-                 horizon=horizon, seeds=[seed])
-    traces = []
-    if starts and cfg.evaluation.starts:
-        traces = evaluate(member, env_task, states=np.asarray(cfg.evaluation.starts, float),
-                          horizon=horizon).traces()[0]
-    return r.records()[0], traces
-
-
-_AGENTS: dict[tuple[str, str], Any] = {}
-
-
-def _agent(archive: str, run: str, load_agent) -> Any:
-    """The run's agent, loaded once per process."""
-    if (archive, run) not in _AGENTS:
-        _AGENTS[archive, run] = load_agent(Path(archive) / "runs" / run)
-    return _AGENTS[archive, run]
+    out = []
+    for member_index, seed, (n, state_seed), horizon in members:
+        member = agent.member(member_index)
+        r = evaluate(member, env_task, states=initial_states(env_task.workspace, int(n),
+                                                             int(state_seed)),
+                     horizon=horizon, seeds=[seed])
+        traces = []
+        if starts and cfg.evaluation.starts:
+            traces = evaluate(member, env_task, states=np.asarray(cfg.evaluation.starts, float),
+                              horizon=horizon).traces()[0]
+        out.append((r.records()[0], traces))
+    return out
 
 
 def _differing(new: dict[str, list[int]], old: dict[str, list[int]], where: str,
-               set_name: str) -> int:
-    """How many states' outcomes differ (any key); a record of another length is an error."""
-    if any(len(new[key]) != len(old[key]) for key in old):
-        raise ArchiveMismatchError(f"evaluate/{where}: the {set_name} record has "
-                                   f"{len(next(iter(old.values())))} states, the simulation "
-                                   f"{len(next(iter(new.values())))}")
+               set_name: str, exact: bool) -> int:
+    """How many states' outcomes differ (any key). ArchiveMismatchError naming the first
+    difference if ``exact`` and one differs, or if the lengths differ."""
+    if exact or any(len(new[key]) != len(old[key]) for key in old):
+        _compare(new, old, where, set_name)
     n = len(next(iter(old.values())))
     return sum(any(new[key][i] != old[key][i] for key in old) for i in range(n))
 
