@@ -19,6 +19,12 @@ empty work directory before one, so that ``ltlcert reproduce --report-only`` on 
 rebuilds the committed report from it, and evaluation jobs can re-run from the committed
 policies (``ltlcert.rl.train.load_agent`` reads a policy directory). Both skip what is already
 in place, and copy only from archive to work or back, never elsewhere.
+
+A training run is exported from its *final* checkpoint only: where a finished job came from
+the archive while its run is being retrained in the work directory, the checkpoint there is
+short of the run's steps and nothing of it is exported. Whether the archived policy is that
+checkpoint's is decided by comparing the arrays (:func:`ltlcert.rl.policy.is_exported`); the
+run's config.json is the same at every checkpoint.
 """
 
 from __future__ import annotations
@@ -75,16 +81,20 @@ def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
     from ltlcert.config import build_task
     from ltlcert.reproduce.tasks import config_of
     from ltlcert.rl.curves import LEARNING_FIELDS, q0_reward_bins, read_csv_rows
-    from ltlcert.rl.policy import export_policy
-    from ltlcert.rl.train import load_agent
+    from ltlcert.rl.policy import export_policy, is_exported
+    from ltlcert.rl.train import checkpoint_steps, load_agent
 
     if not (src / "checkpoint.pt").exists():      # imported from the archive: nothing new
         return []
     meta = json.loads((src / "config.json").read_text())
     steps, seed = int(meta["steps"]), int(meta["seed"])
+    if checkpoint_steps(src) < steps:
+        # A retrain of a run whose finished job came from the archive (its done-marker was
+        # imported) is still under way: its checkpoint is not the result. Keep the archive's.
+        return []
     ldba = build_task(config_of(job.params["config"])).ldba
-    if (dst / "policy.npz").exists() and (dst / "config.json").exists() and \
-            json.loads((dst / "config.json").read_text()) == meta:
+    agent, meta = load_agent(src)
+    if is_exported(agent, meta, dst):
         if (dst / "stages.csv").exists():
             return []
         # exported before stages.csv existed: add it, leave the rest as committed
@@ -104,7 +114,6 @@ def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
     keep = [diag[0]] + [r for r in diag[1:] if int(r.split(",", 1)[0]) % DIAGNOSTICS_STRIDE == 0]
     atomic_write_text(dst / "diagnostics.csv", "\n".join(keep) + "\n")
     _write_stages(curves, meta, ldba.n_states, dst)
-    agent, meta = load_agent(src)
     export_policy(agent, meta, dst)      # last: its config.json says the export is complete
     return [dst / name for name in _RUN_FILES]
 

@@ -32,10 +32,39 @@ from ltlcert.errors import ConfigError
 from ltlcert.outputs import atomic_file, atomic_write_text
 from ltlcert.rl.ddpg import DDPG, DDPGConfig
 
-__all__ = ["export_policy", "load_policy", "POLICY_FILE"]
+__all__ = ["export_policy", "load_policy", "policy_arrays", "is_exported", "POLICY_FILE"]
 
 POLICY_FILE = "policy.npz"
 _NETS = ("actor", "critic")
+
+
+def policy_arrays(agent: DDPG) -> dict[str, np.ndarray]:
+    """The arrays ``policy.npz`` holds for ``agent``: its online actor's and critic's
+    weights and biases, float32 copies."""
+    arrays = {}
+    for name in _NETS:
+        net = getattr(agent, name)
+        for layer, (w, b) in enumerate(zip(net.weights, net.biases)):
+            arrays[f"{name}_w{layer}"] = w.detach().numpy().copy()
+            arrays[f"{name}_b{layer}"] = b.detach().numpy().copy()
+    return arrays
+
+
+def is_exported(agent: DDPG, meta: dict[str, Any], out_dir: str | os.PathLike) -> bool:
+    """Whether ``out_dir`` already holds ``agent``'s policy under ``meta``: a config.json
+    equal to ``meta`` and a policy.npz with bit for bit the same arrays. (The run's config
+    alone does not say it: it is the same at every checkpoint of the run.)"""
+    out = Path(out_dir)
+    try:
+        if json.loads((out / "config.json").read_text()) != meta:
+            return False
+        with np.load(out / POLICY_FILE, allow_pickle=False) as z:
+            stored = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError):
+        return False
+    arrays = policy_arrays(agent)
+    return stored.keys() == arrays.keys() and all(
+        stored[k].dtype == v.dtype and np.array_equal(stored[k], v) for k, v in arrays.items())
 
 
 def export_policy(agent: DDPG, meta: dict[str, Any], out_dir: str | os.PathLike) -> Path:
@@ -43,12 +72,7 @@ def export_policy(agent: DDPG, meta: dict[str, Any], out_dir: str | os.PathLike)
     into ``out_dir``; returns the directory."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    arrays = {}
-    for name in _NETS:
-        net = getattr(agent, name)
-        for layer, (w, b) in enumerate(zip(net.weights, net.biases)):
-            arrays[f"{name}_w{layer}"] = w.detach().numpy().copy()
-            arrays[f"{name}_b{layer}"] = b.detach().numpy().copy()
+    arrays = policy_arrays(agent)
     with atomic_file(out / POLICY_FILE) as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, **arrays)

@@ -74,7 +74,7 @@ from ltlcert.rl.buffer import ReplayBuffer
 from ltlcert.rl.ddpg import DDPG, DDPGConfig, ExplorationNoise
 from ltlcert.rl.epsilon import choose_epsilon_jumps
 
-__all__ = ["train", "TrainResult", "load_agent", "CURVE_FIELDS", "DIAGNOSTIC_FIELDS",
+__all__ = ["train", "TrainResult", "load_agent", "checkpoint_steps", "CURVE_FIELDS", "DIAGNOSTIC_FIELDS",
            "PROGRESS_FIELDS", "DIAGNOSTICS_EVERY", "PROGRESS_EVERY", "RESUME_IGNORES"]
 
 CURVE_FIELDS = ("step", "member", "seed", "episode", "return", "length",
@@ -529,6 +529,17 @@ def load_agent(run_dir: str | os.PathLike) -> tuple[DDPG, dict[str, Any]]:
         raise ConfigError(f"{run_dir}: checkpoint.pt does not fit its config.json "
                           f"({_one_line(e)})") from e
     return agent, meta
+
+
+def checkpoint_steps(run_dir: str | os.PathLike) -> int:
+    """The steps a run directory's checkpoint.pt has trained (memory-mapped: its replay
+    buffer is not read). ConfigError as for :func:`load_agent`."""
+    ckpt = Path(run_dir) / "checkpoint.pt"
+    try:
+        state = torch.load(ckpt, weights_only=True, mmap=True)
+        return int(state["loop"]["t"])
+    except Exception as e:   # torch.load raises many types (pickle, zip, OS, Runtime) on junk
+        raise ConfigError(f"{ckpt}: not a readable checkpoint ({_one_line(e)})") from e
 
 
 def _read_meta(run_dir: Path) -> dict[str, Any]:

@@ -184,3 +184,59 @@ def test_a_record_made_on_another_cpu_is_compared_not_held_to_equality(reproduct
     assert ("2 were recorded on another CPU model (Some Other CPU)" in out
             and "1 of their 10 states differ in some outcome" in out
             and "in 1 seed(s): example1/fixed/s1 (1)" in out), out
+
+
+def _landing(reproduction, tmp_path):
+    """Copies of the reproduction's work and out directories, as a landing sees them, and
+    the uniform run's directory in each."""
+    work, out = tmp_path / "work", tmp_path / "out"
+    shutil.copytree(reproduction / "work", work)
+    shutil.copytree(reproduction / "out", out)
+    run = next((work / "runs").glob("example1-uniform-*"))
+    return work, out, run, out / "archive" / "runs" / run.name
+
+
+def _report_only(work, out):
+    assert main(["reproduce", *PLAN, "--report-only", "--work", str(work),
+                 "--out", str(out)]) == 0
+
+
+def test_a_retrain_under_way_leaves_the_archived_policy(reproduction, tmp_path):
+    """A landing while a finished job's run is being retrained (its done-marker imported from
+    the archive, its checkpoint short of its steps) exported that partial checkpoint as the
+    policy in session 13, where the archive had the records but had lost the policy; the
+    checkpoint is not the result, so nothing of it is exported, and an archived policy stays."""
+    import torch
+
+    work, out, run, dst = _landing(reproduction, tmp_path)
+    state = torch.load(run / "checkpoint.pt", weights_only=True)
+    state["loop"]["t"] = 100                            # of the run's 300 steps
+    state["agent"]["actors"] = state["agent"]["actors"] + 1.0
+    torch.save(state, run / "checkpoint.pt")
+    before = {p.name: p.read_bytes() for p in dst.iterdir()}
+    _report_only(work, out)
+    assert {p.name: p.read_bytes() for p in dst.iterdir()} == before
+    shutil.rmtree(dst)                                  # records without their policy
+    _report_only(work, out)
+    assert not dst.exists()
+
+
+def test_an_archived_policy_that_is_not_the_final_checkpoint_is_exported_again(
+        reproduction, tmp_path):
+    """The run's config.json is the same at every checkpoint, so it cannot say whether the
+    archived policy is the final one: the arrays are compared."""
+    import torch
+
+    from ltlcert.rl.policy import export_policy, is_exported
+
+    work, out, run, dst = _landing(reproduction, tmp_path)
+    stale, meta = load_agent(dst)
+    with torch.no_grad():
+        stale.actor.weights[0].add_(1.0)
+    export_policy(stale, meta, dst)
+    (dst / "progress.csv").write_text("stale\n")
+    final, _ = load_agent(run)
+    assert not is_exported(final, meta, dst)
+    _report_only(work, out)
+    assert is_exported(final, meta, dst)
+    assert (dst / "progress.csv").read_bytes() == (run / "progress.csv").read_bytes()
