@@ -19,9 +19,9 @@ import json
 import sys
 from pathlib import Path
 
+from ltlcert.reproduce.recheck import differing_states
 from ltlcert.reproduce.report import format_table
 
-FIELDS = ("success", "first_accept", "trapped", "final_q")
 HEADER = ["job", "old: 30 / 1,000", "new: 30 / 1,000", "states differing (30 / 1,000)"]
 
 
@@ -32,10 +32,9 @@ def _records(archive: Path) -> dict[str, dict]:
 
 
 def _differing(a: dict, b: dict) -> int:
-    n = len(a["success"])
-    if len(b["success"]) != n:
+    if len(b["success"]) != len(a["success"]):
         raise SystemExit("the two records evaluate different numbers of states")
-    return sum(any(a[f][i] != b[f][i] for f in FIELDS) for i in range(n))
+    return differing_states(b, a)
 
 
 def _rate(rec: dict) -> str:

@@ -27,7 +27,7 @@ import numpy as np
 from ltlcert.errors import ArchiveMismatchError, ConfigError
 from ltlcert.reproduce.jobs import METHODS
 
-__all__ = ["RecheckedSeed", "recheck", "committed_records"]
+__all__ = ["RecheckedSeed", "recheck", "committed_records", "differing_states"]
 
 
 @dataclass
@@ -165,6 +165,12 @@ def _differing(new: dict[str, list[int]], old: dict[str, list[int]], where: str,
     difference if ``exact`` and one differs, or if the lengths differ."""
     if exact or any(len(new[key]) != len(old[key]) for key in old):
         _compare(new, old, where, set_name)
+    return differing_states(new, old)
+
+
+def differing_states(new: dict[str, list[int]], old: dict[str, list[int]]) -> int:
+    """How many states of two records of the same states differ in any of ``old``'s
+    outcomes (success, first accepting step, trapped, final automaton state)."""
     n = len(next(iter(old.values())))
     return sum(any(new[key][i] != old[key][i] for key in old) for i in range(n))
 

@@ -534,12 +534,12 @@ def load_agent(run_dir: str | os.PathLike) -> tuple[DDPG, dict[str, Any]]:
 def checkpoint_steps(run_dir: str | os.PathLike) -> int:
     """The steps a run directory's checkpoint.pt has trained (memory-mapped: its replay
     buffer is not read). ConfigError as for :func:`load_agent`."""
-    ckpt = Path(run_dir) / "checkpoint.pt"
+    state = _read_checkpoint(Path(run_dir), mmap=True)
     try:
-        state = torch.load(ckpt, weights_only=True, mmap=True)
         return int(state["loop"]["t"])
-    except Exception as e:   # torch.load raises many types (pickle, zip, OS, Runtime) on junk
-        raise ConfigError(f"{ckpt}: not a readable checkpoint ({_one_line(e)})") from e
+    except (KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"{Path(run_dir) / 'checkpoint.pt'}: not a checkpoint of ltlcert "
+                          f"train ({_one_line(e)})") from e
 
 
 def _read_meta(run_dir: Path) -> dict[str, Any]:
@@ -560,13 +560,13 @@ def _read_meta(run_dir: Path) -> dict[str, Any]:
     return meta
 
 
-def _read_checkpoint(run_dir: Path) -> dict[str, Any]:
+def _read_checkpoint(run_dir: Path, mmap: bool = False) -> dict[str, Any]:
     ckpt = run_dir / "checkpoint.pt"
     if not ckpt.exists():
         raise ConfigError(f"{run_dir}: no checkpoint.pt (nor policy.npz); train first "
                           f"(ltlcert train)")
     try:
-        state = torch.load(ckpt, weights_only=True)
+        state = torch.load(ckpt, weights_only=True, mmap=mmap)
     except Exception as e:   # torch.load raises many types (pickle, zip, OS, Runtime) on junk
         raise ConfigError(f"{ckpt}: not a readable checkpoint ({_one_line(e)}); delete it "
                           f"and train again") from e
