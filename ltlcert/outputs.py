@@ -24,7 +24,7 @@ from typing import Any, Iterator
 
 from ltlcert.errors import ConfigError, DirectoryLockedError
 
-__all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "publish_mode",
+__all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "dumps_record", "publish_mode",
            "output_dir", "git_commit", "run_metadata", "cpu_model", "locked_dir",
            "remove_temp_files", "LOCK_NAME", "SCHEMAS", "with_schema"]
 
@@ -89,6 +89,24 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 def atomic_write_json(path: str | os.PathLike, data: Any, **dumps: Any) -> Path:
     """Write ``json.dumps(data, **dumps)`` plus a newline to ``path`` atomically."""
     return atomic_write_text(path, json.dumps(data, **dumps) + "\n")
+
+
+def dumps_record(data: Any) -> str:
+    """``data`` as JSON with sorted keys, one key per line and every list of scalars on one
+    line: the layout of the reproduction's job results. Their per-state records are lists of
+    1,000 numbers, which ``indent=1`` spreads over 1,000 lines (three times the bytes, and
+    they are committed); ``json.loads`` reads both layouts to the same value."""
+    return _record(data, 0)
+
+
+def _record(x: Any, depth: int) -> str:
+    inner, outer = " " * (depth + 1), " " * depth
+    if isinstance(x, dict) and x:
+        items = (f"{inner}{json.dumps(str(k))}: {_record(x[k], depth + 1)}" for k in sorted(x))
+        return "{\n" + ",\n".join(items) + "\n" + outer + "}"
+    if isinstance(x, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in x):
+        return "[\n" + ",\n".join(inner + _record(v, depth + 1) for v in x) + "\n" + outer + "]"
+    return json.dumps(x)
 
 
 def publish_mode(path: str | os.PathLike) -> None:

@@ -1,5 +1,6 @@
 """ltlcert.outputs: atomic writes, file modes, output directories, provenance."""
 
+import json
 import os
 import stat
 import sys
@@ -7,8 +8,11 @@ import sys
 import pytest
 
 from ltlcert.errors import ConfigError
-from ltlcert.outputs import (atomic_file, atomic_write_json, atomic_write_text, output_dir,
-                             run_metadata)
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ltlcert.outputs import (atomic_file, atomic_write_json, atomic_write_text, dumps_record,
+                             output_dir, run_metadata)
 
 
 def test_atomic_file_replaces_on_success_and_leaves_nothing_on_failure(tmp_path):
@@ -35,6 +39,32 @@ def test_written_files_have_the_mode_open_would_give(tmp_path):
     for name in ("a.txt", "b.json"):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o640
     assert (tmp_path / "b.json").read_text() == '{\n "k": [\n  1,\n  2\n ]\n}\n'
+
+
+_SCALARS = (st.none() | st.booleans() | st.integers() | st.text(max_size=8)
+            | st.floats(allow_nan=False))
+_JSON = st.recursive(_SCALARS, lambda inner: st.lists(inner, max_size=4)
+                     | st.dictionaries(st.text(max_size=6), inner, max_size=4), max_leaves=20)
+
+
+@given(_JSON)
+def test_dumps_record_reads_back_as_json_dumps_does(data):
+    """The record layout is only a layout: json.loads gives what json.dumps would give, in
+    the order of sort_keys, and it puts every list of scalars on one line."""
+    text = dumps_record(data)
+    assert json.dumps(json.loads(text)) == json.dumps(data, sort_keys=True)
+    stack = [data]
+    while stack:
+        x = stack.pop()
+        items = list(x.values()) if isinstance(x, dict) else x if isinstance(x, list) else []
+        if isinstance(x, list) and not any(isinstance(v, (dict, list)) for v in x):
+            assert json.dumps(x) in text, text
+        stack += [v for v in items if isinstance(v, (dict, list))]
+
+
+def test_dumps_record_keeps_per_state_lists_on_one_line():
+    text = dumps_record({"eval": {"success": [1, 0, 1], "q": [float("nan")]}, "n": 3})
+    assert text == '{\n "eval": {\n  "q": [NaN],\n  "success": [1, 0, 1]\n },\n "n": 3\n}'
 
 
 def test_output_dir_names_the_file_in_the_way(tmp_path):

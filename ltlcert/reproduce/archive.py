@@ -6,7 +6,8 @@ default ``--out``) holds what the report was computed from and what is needed to
 
 * ``jobs/<job id>/result.json`` and ``done.json`` — every finished job's result and key (the
   evaluation records per state: success, first accepting step, trapped, final automaton
-  state; the satisfiable masks; the audits; the training jobs' provenance);
+  state; the satisfiable masks; the audits; the training jobs' provenance), written in the
+  record layout (:func:`ltlcert.outputs.dumps_record`, lists on one line);
 * ``runs/<run>/`` per training run — ``policy.npz`` and ``config.json``
   (:mod:`ltlcert.rl.policy`: final actor and critic of every seed), ``progress.csv`` (success
   from q_0 during training), ``learning.csv`` (the binned q_0 reward curve,
@@ -34,7 +35,7 @@ import shutil
 from pathlib import Path
 from typing import Container, Sequence
 
-from ltlcert.outputs import atomic_file, atomic_write_text
+from ltlcert.outputs import atomic_file, atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job
 from ltlcert.reproduce.runner import job_dir
 
@@ -58,6 +59,17 @@ def _copy_if_changed(src: Path, dst: Path) -> bool:
     return True
 
 
+def _export_record(src: Path, dst: Path) -> bool:
+    """Write the job file ``src`` to ``dst`` in the record layout (work directories of older
+    versions hold ``indent=1``) unless ``dst`` already holds it; whether it wrote."""
+    text = dumps_record(json.loads(src.read_text())) + "\n"
+    if dst.exists() and dst.read_text() == text:
+        return False
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(dst, text)
+    return True
+
+
 def export_archive(jobs: Sequence[Job], work: Path, archive: Path,
                    done: Container[str]) -> list[Path]:
     """Copy the finished jobs (ids in ``done``) of ``work`` into ``archive``, with the
@@ -69,7 +81,7 @@ def export_archive(jobs: Sequence[Job], work: Path, archive: Path,
             continue
         for name in _JOB_FILES:
             dst = job_dir(archive, j.id) / name
-            if _copy_if_changed(job_dir(work, j.id) / name, dst):
+            if _export_record(job_dir(work, j.id) / name, dst):
                 written.append(dst)
         if j.kind == "train":
             written += _export_run(work / "runs" / j.params["run"],

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from ltlcert.errors import ConfigError
-from ltlcert.outputs import atomic_write_json
+from ltlcert.outputs import atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job, topological
 
 __all__ = ["run_jobs", "RunReport", "execute", "is_done", "load_result", "job_dir",
@@ -42,7 +42,7 @@ def job_dir(work: Path, job_id: str) -> Path:
 
 def _atomic_json(path: Path, data: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(path, data, indent=1, sort_keys=True)
+    atomic_write_text(path, dumps_record(data) + "\n")
 
 
 def is_done(work: Path, job: Job) -> bool:

@@ -240,3 +240,33 @@ def test_an_archived_policy_that_is_not_the_final_checkpoint_is_exported_again(
     _report_only(work, out)
     assert is_exported(final, meta, dst)
     assert (dst / "progress.csv").read_bytes() == (run / "progress.csv").read_bytes()
+
+
+def test_archived_job_files_are_in_the_record_layout_whatever_the_work_dir_holds(reproduction,
+                                                                                tmp_path):
+    """The archive's job files are dumps_record's layout (lists on one line), also when the
+    work directory was written by an older version with indent=1; re-exporting the same
+    content rewrites nothing."""
+    from ltlcert.cli import build_parser
+    from ltlcert.commands.reproduce import plan_from_args
+    from ltlcert.outputs import dumps_record
+    from ltlcert.reproduce.archive import export_archive
+    from ltlcert.reproduce.jobs import build_jobs
+
+    archive = reproduction / "out" / "archive"
+    for path in (archive / "jobs").rglob("*.json"):
+        assert path.read_text() == dumps_record(json.loads(path.read_text())) + "\n", path
+    work, copy = tmp_path / "work", tmp_path / "archive"
+    shutil.copytree(reproduction / "work" / "jobs", work / "jobs")
+    shutil.copytree(archive, copy)
+    for path in (work / "jobs").rglob("*.json"):        # what an older version wrote
+        path.write_text(json.dumps(json.loads(path.read_text()), indent=1, sort_keys=True))
+    jobs = build_jobs(plan_from_args(build_parser().parse_args(["reproduce", *PLAN])))
+    assert export_archive(jobs, work, copy, {j.id for j in jobs}) == []
+    rec = next((work / "jobs" / "evaluate").rglob("result.json"))
+    rel = rec.relative_to(work)
+    data = json.loads(rec.read_text())
+    data["eval"]["success"][0] = 1 - data["eval"]["success"][0]
+    rec.write_text(json.dumps(data, indent=1))
+    assert export_archive(jobs, work, copy, {j.id for j in jobs}) == [copy / rel]
+    assert (copy / rel).read_text() == dumps_record(data) + "\n"
