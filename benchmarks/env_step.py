@@ -16,6 +16,7 @@ one numpy thread is enough (the arrays are small), so set ``OPENBLAS_NUM_THREADS
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import numpy as np
@@ -39,25 +40,27 @@ def _rate(step, n_envs: int, seconds: float) -> float:
     return calls * n_envs / elapsed
 
 
+def _actions(rng: np.random.Generator, n_envs: int):
+    """64 batches of uniform random actions, (n_envs, 2) each, again and again."""
+    return itertools.cycle(rng.uniform(-1, 1, (64, n_envs, 2)).astype(np.float32))
+
+
 def batched_rate(task, n_envs: int, seconds: float, rng: np.random.Generator) -> float:
     env = ProductEnv(task, n_envs, max_steps=200, seed=0)
     env.reset(seed=0)
-    actions = rng.uniform(-1, 1, (64, n_envs, 2)).astype(np.float32)
-    k = iter(range(1 << 62))
-    return _rate(lambda: env.step(actions[next(k) % 64]), n_envs, seconds)
+    actions = _actions(rng, n_envs)
+    return _rate(lambda: env.step(next(actions)), n_envs, seconds)
 
 
 def loop_rate(task, n_envs: int, seconds: float, rng: np.random.Generator) -> float:
     envs = [LtlcertCarEnv(task, max_steps=200) for _ in range(n_envs)]
     for i, e in enumerate(envs):
         e.reset(seed=i)
-    actions = rng.uniform(-1, 1, (64, n_envs, 2)).astype(np.float32)
-    k = iter(range(1 << 62))
+    actions = _actions(rng, n_envs)
 
     def step():
-        a = actions[next(k) % 64]
-        for i, e in enumerate(envs):
-            _, _, terminated, truncated, _ = e.step(a[i])
+        for e, a in zip(envs, next(actions)):
+            _, _, terminated, truncated, _ = e.step(a)
             if terminated or truncated:
                 e.reset()
     return _rate(step, n_envs, seconds)

@@ -6,11 +6,10 @@ import stat
 import sys
 
 import pytest
-
-from ltlcert.errors import ConfigError
 from hypothesis import given
 from hypothesis import strategies as st
 
+from ltlcert.errors import ConfigError
 from ltlcert.outputs import (atomic_file, atomic_write_json, atomic_write_text, dumps_record,
                              output_dir, run_metadata)
 

@@ -49,8 +49,8 @@ _RUN_FILES = ("config.json", "policy.npz", "progress.csv", "learning.csv", "diag
               "stages.csv")
 
 
-def _copy_if_changed(src: Path, dst: Path) -> bool:
-    data = src.read_bytes()
+def _write_if_changed(dst: Path, data: bytes) -> bool:
+    """Write ``data`` to ``dst`` atomically unless ``dst`` holds it already; whether it wrote."""
     if dst.exists() and dst.read_bytes() == data:
         return False
     dst.parent.mkdir(parents=True, exist_ok=True)
@@ -59,15 +59,14 @@ def _copy_if_changed(src: Path, dst: Path) -> bool:
     return True
 
 
+def _copy_if_changed(src: Path, dst: Path) -> bool:
+    return _write_if_changed(dst, src.read_bytes())
+
+
 def _export_record(src: Path, dst: Path) -> bool:
     """Write the job file ``src`` to ``dst`` in the record layout (work directories of older
     versions hold ``indent=1``) unless ``dst`` already holds it; whether it wrote."""
-    text = dumps_record(json.loads(src.read_text())) + "\n"
-    if dst.exists() and dst.read_text() == text:
-        return False
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(dst, text)
-    return True
+    return _write_if_changed(dst, (dumps_record(json.loads(src.read_text())) + "\n").encode())
 
 
 def export_archive(jobs: Sequence[Job], work: Path, archive: Path,

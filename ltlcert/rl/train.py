@@ -516,7 +516,9 @@ def load_agent(run_dir: str | os.PathLike) -> tuple[DDPG, dict[str, Any]]:
     meta = _read_meta(run_dir)
     if not (run_dir / "checkpoint.pt").exists() and (run_dir / POLICY_FILE).exists():
         return load_policy(run_dir, meta), meta
-    state = _read_checkpoint(run_dir)
+    # memory-mapped: only the agent's tensors are read (and copied into the agent), not the
+    # replay buffer that makes up most of the file
+    state = _read_checkpoint(run_dir, mmap=True)
     try:
         dcfg = DDPGConfig.from_dict(meta["ddpg"])
     except ConfigError as e:
