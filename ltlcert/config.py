@@ -33,6 +33,7 @@ from ltlcert.outputs import atomic_write_text
 
 __all__ = ["ExperimentConfig", "TaskConfig", "WorkspaceConfig", "RewardConfig",
            "DynamicsConfig", "EpisodeConfig", "TrainingConfig", "EvaluationConfig",
+           "GuidanceConfig",
            "load_config", "config_from_dict", "save_config", "dump_toml", "parse_override",
            "build_task", "check_seed_range", "SEED_LIMIT", "DT_RANGE",
            "MAX_EPISODE_STEPS"]
@@ -341,9 +342,77 @@ class EvaluationConfig:
                 "starts": [list(s) for s in self.starts]}
 
 
+@dataclass(frozen=True)
+class GuidanceConfig:
+    """Guidance of training by the exact solution of the car's grid abstraction
+    (``ltlcert.rl.guidance``, docs/guidance.md). Every lever is off by default, so the
+    paper's runs stay what they are; the table is absent from ``to_dict`` while all are off
+    (older runs keep their job keys)."""
+
+    grid: tuple[int, int, int] = (40, 40, 24)
+    """Cells (nx, ny, nθ) of the abstraction that is solved."""
+    hold: int = 3
+    """Δt steps per abstract step (the abstraction's zero-order hold)."""
+    shaping: float = 0.0
+    """Scale of the potential-based shaping Γ·Φ(x′) − Φ(x), Φ the exact optimal value of
+    the trained objective on the abstraction, interpolated trilinearly; 0: off."""
+    demo_steps: int = 0
+    """Transitions per seed of the abstraction controller driving the car, kept in a
+    demonstration buffer of their own (DDPGfD); 0: none."""
+    demo_share: float = 0.0
+    """Share of every minibatch drawn from the demonstration buffer."""
+    bc_steps: int = 0
+    """Behaviour-cloning updates of the actor on the demonstrations before training."""
+    explore: float = 0.0
+    """Probability, per step and seed, that the behaviour policy takes the abstraction
+    controller's action instead of the actor's plus noise."""
+    explore_steps: int = 0
+    """Steps over which ``explore`` decays linearly to 0 (0: it stays constant)."""
+
+    @property
+    def active(self) -> bool:
+        return bool(self.shaping or self.demo_steps or self.explore or self.bc_steps)
+
+    @classmethod
+    def parse(cls, d: dict, key: str) -> "GuidanceConfig":
+        grid = d.get("grid", [40, 40, 24])
+        if not isinstance(grid, (list, tuple)) or len(grid) != 3:
+            raise ConfigError(f"{key}.grid must be a list [nx, ny, ntheta], got {grid!r}")
+        grid = tuple(_int(f"{key}.grid[{i}]", g) for i, g in enumerate(grid))
+        for i, g in enumerate(grid):
+            _need(f"{key}.grid[{i}]", 2 <= g <= 400, "in [2, 400]", g)
+        hold = _int(f"{key}.hold", d.get("hold", 3))
+        _need(f"{key}.hold", 1 <= hold <= 100, "in [1, 100]", hold)
+        shaping = _num(f"{key}.shaping", d.get("shaping", 0.0))
+        _need(f"{key}.shaping", 0 <= shaping <= 100, "in [0, 100]", shaping)
+        counts = {}
+        for name in ("demo_steps", "bc_steps", "explore_steps"):
+            counts[name] = _int(f"{key}.{name}", d.get(name, 0))
+            _need(f"{key}.{name}", 0 <= counts[name] <= 10_000_000, "in [0, 10,000,000]",
+                  counts[name])
+        share = _num(f"{key}.demo_share", d.get("demo_share", 0.0))
+        _need(f"{key}.demo_share", 0 <= share < 1, "in [0, 1)", share)
+        explore = _num(f"{key}.explore", d.get("explore", 0.0))
+        _need(f"{key}.explore", 0 <= explore <= 1, "in [0, 1]", explore)
+        if (share > 0) != (counts["demo_steps"] > 0):
+            raise ConfigError(f"{key}.demo_share and {key}.demo_steps go together: got "
+                              f"demo_share = {share}, demo_steps = {counts['demo_steps']}")
+        if counts["bc_steps"] and not counts["demo_steps"]:
+            raise ConfigError(f"{key}.bc_steps clones the demonstrations: set "
+                              f"{key}.demo_steps > 0 too")
+        return cls(grid, hold, shaping, counts["demo_steps"], share, counts["bc_steps"],
+                   explore, counts["explore_steps"])
+
+    def to_dict(self) -> dict:
+        return {"grid": list(self.grid), "hold": self.hold, "shaping": self.shaping,
+                "demo_steps": self.demo_steps, "demo_share": self.demo_share,
+                "bc_steps": self.bc_steps, "explore": self.explore,
+                "explore_steps": self.explore_steps}
+
+
 _SECTIONS = {"task": TaskConfig, "workspace": WorkspaceConfig, "reward": RewardConfig,
              "dynamics": DynamicsConfig, "episode": EpisodeConfig, "training": TrainingConfig,
-             "evaluation": EvaluationConfig}
+             "evaluation": EvaluationConfig, "guidance": GuidanceConfig}
 _TOP_KEYS = ("name", "description", *_SECTIONS, "ddpg")
 _SUBKEYS = {"workspace": ("bounds", "regions"), "task": ("formula", "max_states"),
             "episode": ("max_steps", "max_steps_fixed", "q_init", "end_on_acceptance",
@@ -366,6 +435,7 @@ class ExperimentConfig:
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
     training: TrainingConfig = field(default_factory=TrainingConfig)
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
     ddpg: dict = field(default_factory=dict)
     description: str = ""
 
@@ -374,6 +444,8 @@ class ExperimentConfig:
         out: dict[str, Any] = {"name": self.name, "description": self.description}
         for sec in _SECTIONS:
             obj = getattr(self, sec)
+            if sec == "guidance" and not obj.active:   # absent when off: job keys stay
+                continue
             out[sec] = obj.to_dict() if hasattr(obj, "to_dict") else {
                 f.name: getattr(obj, f.name) for f in fields(obj)}
         out["ddpg"] = copy.deepcopy(self.ddpg)

@@ -105,13 +105,17 @@ def _finite_max(x: np.ndarray) -> float | None:
 def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float], *,
                    quantitative: bool = True, bound: bool = True, k_max: int = 400,
                    keep_maps: bool = False, reward_kind: str = "paper",
-                   shaping: float = 1.0) -> dict:
+                   shaping: float = 1.0, guidance: np.ndarray | None = None) -> dict:
     """Audit one instance; returns a JSON-ready dict (arrays under ``"_maps"`` if keep_maps).
 
     ``result["sweep"]`` has one row per (r_g, γ): ``fail_all`` / ``fail_initial`` (states with
     Pmax > 0 and P_π* = 0, over all product states / over (s, q₀, full)), ``max_gap``,
     ``mean_gap_initial``, ``ties``, ``error_bound``, ``solve_s``; ``failing_states`` lists up to
     20 failing (s, q, v) triples.
+
+    ``guidance``: a potential Ψ per product state (n,) added to the audited reward as
+    Γ Σ P Ψ' − Ψ (``ltlcert.certify.episodes.shape_rewards``, the env's guidance shaping);
+    by proofs/theorem.md §6 it changes no optimal policy, so no row may change.
     """
     if reward_kind not in REWARD_KINDS:
         raise ModelError(f"reward_kind must be one of {REWARD_KINDS}, got {reward_kind!r}")
@@ -137,7 +141,7 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
                          "ell": None if not np.isfinite(lure.ell) else lure.ell,
                          "trap_semantics": inst.trap_semantics},
            "gammas": gammas, "r_gs": [float(r) for r in r_gs], "sweep": [], "bounds": [],
-           "reward_kind": reward_kind}
+           "reward_kind": reward_kind, "guidance": guidance is not None}
     pb = None
     if reward_kind == "potential":
         out["shaping"] = float(shaping)
@@ -171,6 +175,10 @@ def audit_instance(inst: Instance, gammas: Sequence[float], r_gs: Sequence[float
                 reward, discount, tie = pr.reward, pr.discount, pr.tie_tol
             else:
                 reward, discount, tie = sr.reward, g, None
+            if guidance is not None:
+                from ltlcert.certify.episodes import shape_rewards
+
+                reward = shape_rewards(prod, reward, discount, guidance)
             row, opt, fail, gap = _sweep_point(prod, reward, discount, sr.progress, float(r_g),
                                                g, sat, init, pmax_vals, pol, vals, tie)
             pol, vals = opt.policy, opt.values

@@ -39,7 +39,7 @@ def abstraction_controller_rollout(inst, ab, policy, task, states, horizon):
     Returns (success (n,) bool, trap (n,) bool) with ``success_criterion`` of ltlcert.rl.
     """
     from ltlcert.envs.product_env import ProductEnv
-    from ltlcert.rl.evaluate import success_criterion
+    from ltlcert.rl.evaluate import rounds_needed, success_criterion
 
     prod = inst.prod
     n = len(states)
@@ -63,7 +63,7 @@ def abstraction_controller_rollout(inst, ab, policy, task, states, horizon):
         _, _, _, _, info = env.step(ab.actions[a_idx])
         hits[:, t] = acc[:, q_before, info["label"]].T
         trap[:, t] = info["trap"]
-    return success_criterion(hits, trap), trap.any(axis=1)
+    return success_criterion(hits, trap, rounds_needed(task)), trap.any(axis=1)
 
 
 def _spearman(a: np.ndarray, b: np.ndarray) -> float | None:

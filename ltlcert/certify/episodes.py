@@ -34,7 +34,7 @@ from ltlcert.mdp.model import FiniteMDP
 from ltlcert.mdp.product import ProductMDP
 
 __all__ = ["EpisodicObjective", "episodic_objective", "regression_choices",
-           "round_choices", "trained_objective"]
+           "round_choices", "trained_objective", "shape_objective", "shape_rewards"]
 
 REGRESS_MODES = ("ignore", "penalize", "trap")
 
@@ -141,3 +141,25 @@ def trained_objective(inst, task, episode, gamma: float) -> EpisodicObjective:
     return episodic_objective(prod, inst.annotated, sr.reward,
                               end_on_acceptance=episode.end_on_acceptance,
                               on_regress=episode.on_regress, r_d=task.r_d)
+
+
+def shape_rewards(mdp: FiniteMDP, reward: np.ndarray, discount, phi: np.ndarray) -> np.ndarray:
+    """Potential-based shaping on a finite MDP (Ng et al. 1999): per choice c of state s,
+    r(c) + Γ(c) Σ_s' P(c, s') Φ(s') − Φ(s), with ``discount`` Γ a number or (n_choices,).
+    The env's guidance term Γ Φ(x′) − Φ(x) in expectation; it changes no optimal policy
+    (proofs/theorem.md §6): the optimal values become v* − Φ."""
+    phi = np.asarray(phi, dtype=np.float64)
+    if phi.shape != (mdp.n_states,) or not np.isfinite(phi).all():
+        raise ModelError(f"the potential must be finite with one entry per state "
+                         f"({mdp.n_states}), got shape {phi.shape}")
+    r = np.asarray(reward, dtype=np.float64)
+    return r + np.asarray(discount) * (mdp.transitions @ phi) - phi[mdp.choice_state]
+
+
+def shape_objective(obj: EpisodicObjective, phi: np.ndarray, gamma: float
+                    ) -> EpisodicObjective:
+    """``obj`` with the guidance shaping of potential ``phi`` over the product's states
+    (n,): Φ = 0 at the sink, so a terminating choice pays −Φ(x), as in the env."""
+    phi = np.append(np.asarray(phi, dtype=np.float64), 0.0)
+    disc = gamma if obj.discount is None else obj.discount
+    return dataclasses.replace(obj, reward=shape_rewards(obj.mdp, obj.reward, disc, phi))

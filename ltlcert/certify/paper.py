@@ -22,10 +22,11 @@ AUDIT_HOLD = 4
 
 def config_instance(cfg, grid: Grid | None = None, *, hold: int = AUDIT_HOLD,
                     samples: int = 8, seed: int = 0, trap_semantics: str = "terminate",
-                    task=None) -> tuple[Instance, Abstraction]:
+                    task=None, prune: bool = True) -> tuple[Instance, Abstraction]:
     """The audit instance of an ``ExperimentConfig``: its task's annotated LDBA (over Σ_W of
     the workspace) times the grid abstraction of the car; d from cell centres (cube
-    distances, as in ``ProductEnv``)."""
+    distances, as in ``ProductEnv``). ``prune=False`` keeps every (cell, q, V), not only
+    those reachable from q₀ (``ltlcert.rl.guidance``)."""
     from ltlcert.config import build_task
 
     task = build_task(cfg) if task is None else task
@@ -34,7 +35,7 @@ def config_instance(cfg, grid: Grid | None = None, *, hold: int = AUDIT_HOLD,
     grid = grid or Grid(*AUDIT_GRID, (b.xmin, b.xmax, b.ymin, b.ymax))
     ab = abstract_car(ws, task.ldba.aps, grid, samples=samples, hold=hold, dt=task.dt,
                       integrator=task.integrator, seed=seed)
-    prod = product(ab.mdp, task.ldba, states=np.arange(ab.mdp.n_states))
+    prod = product(ab.mdp, task.ldba, states=np.arange(ab.mdp.n_states), prune=prune)
     ann = task.annotated
     dist = workspace_distances(ann, ws, ab.centres[:, :2])
     if task.geodesic is not None:      # reward.distance = "geodesic": the env's own d
@@ -53,7 +54,7 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
                  hold: int = AUDIT_HOLD, samples: int = 8, seed: int = 0,
                  trap_semantics: str = "terminate", out_dir: str | Path | None = None,
                  quantitative: bool = True, reward_kind: str | None = None,
-                 ddpg_gamma: float | None = None) -> dict:
+                 ddpg_gamma: float | None = None, guidance: bool = False) -> dict:
     """Audit a config; with ``out_dir`` write ``audit_<name>.json`` and ``audit_<name>.png``
     (``audit_<name>_potential.*`` for the potential reward).
 
@@ -67,6 +68,10 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
     abstraction); r_g and r_d are paid once per event in both. With the abstract step's own
     r_n, the distance cost weighs ~hold times less against r_g and r_d than in training
     (``time_scale`` in the result records the values).
+
+    ``guidance``: add the config's guidance shaping (``[guidance]``, scale ``shaping`` or 1:
+    the exact values of its guidance abstraction at this instance's cell centres) to the
+    audited reward; it must change no row (proofs/theorem.md §6).
     """
     from ltlcert.certify.plots import audit_figure
 
@@ -77,8 +82,9 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
     paper = inst.meta["paper_r_g"]
     r_gs = [paper / 10, paper, paper * 10] if r_gs is None else list(r_gs)
     kind = cfg.reward.kind if reward_kind is None else reward_kind
+    psi = guidance_on_instance(cfg, inst, ab) if guidance else None
     res = audit_instance(inst, gammas, r_gs, quantitative=quantitative, keep_maps=True,
-                         reward_kind=kind, shaping=cfg.reward.shaping)
+                         reward_kind=kind, shaping=cfg.reward.shaping, guidance=psi)
     if ddpg_gamma is not None:
         res["time_scale"] = inst.meta["time_scale"]
     if out_dir is not None:
@@ -87,6 +93,19 @@ def audit_config(cfg, gammas: Sequence[float] = DEFAULT_GAMMAS,
         res["figure"] = str(audit_figure(res, inst, ab, out / f"audit_{name}.png"))
         res["json"] = str(write_json(res, out / f"audit_{name}.json", cfg.to_dict()))
     return res
+
+
+def guidance_on_instance(cfg, inst: Instance, ab: Abstraction) -> np.ndarray:
+    """The config's guidance potential (``ltlcert.rl.guidance``, for its ``ddpg.gamma``) at
+    every product state of ``inst``: scale · Φ at the cell centre, 0 at traps."""
+    from ltlcert.rl.ddpg import DDPGConfig
+    from ltlcert.rl.guidance import build_guidance
+
+    table = build_guidance(cfg, DDPGConfig.from_dict(cfg.ddpg).gamma)
+    prod = inst.prod
+    phi = table.potential(ab.centres[prod.state_s], prod.state_q, prod.state_v)
+    trap = np.asarray(inst.annotated.trap, dtype=bool)[prod.state_q]
+    return np.where(trap, 0.0, (cfg.guidance.shaping or 1.0) * phi)
 
 
 def _ddpg_time_scale(inst: Instance, gamma: float, hold: int) -> tuple[list[float], Instance]:

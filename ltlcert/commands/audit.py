@@ -52,6 +52,10 @@ def register(subparsers) -> None:
     p.add_argument("--reward-kind", choices=("paper", "potential"), default=None,
                    help="reward to audit: R_p (paper) or the potential reward of issue 14 "
                         "(default: the config's reward.kind; paper for --example)")
+    p.add_argument("--guidance", action="store_true",
+                   help="add the config's guidance shaping (the exact values of its "
+                        "[guidance] abstraction, scale guidance.shaping or 1) to the audited "
+                        "reward: potential shaping, so no row may change (a config only)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value (dotted key, e.g. --set reward.r_d=-100)")
     p.add_argument("--out-dir", default=None, help="write audit_<name>.json/.png here")
@@ -82,6 +86,8 @@ def _check_inputs(args) -> None:
                           f"--example {args.example})")
     if not args.example and not args.config:
         raise ConfigError("ltlcert audit needs CONFIG or --example")
+    if args.example and args.guidance:
+        raise ConfigError("--guidance shapes a config's reward; --example has no config")
     if args.example and args.set:
         raise ConfigError("--set overrides a config's values; --example has no config")
     if args.ddpg_gamma is not None and (args.gammas is not None or args.example):
@@ -116,7 +122,8 @@ def _audit_config(args, gammas: list[float], r_gs: list[float] | None) -> dict:
     grid = parse_grid(args.grid, tuple(cfg.workspace.bounds))
     return audit_config(cfg, gammas, r_gs, grid=grid, hold=args.hold, samples=args.samples,
                         trap_semantics=args.trap_semantics, out_dir=args.out_dir,
-                        reward_kind=args.reward_kind, ddpg_gamma=args.ddpg_gamma)
+                        reward_kind=args.reward_kind, ddpg_gamma=args.ddpg_gamma,
+                        guidance=args.guidance)
 
 
 def _print(res: dict) -> None:

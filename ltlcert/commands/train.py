@@ -34,6 +34,9 @@ def register(subparsers) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value (repeatable)")
     p.add_argument("--no-resume", action="store_true", help="ignore an existing checkpoint")
+    p.add_argument("--progress-every", type=int, default=50_000, metavar="STEPS",
+                   help="steps between two evaluations written to progress.csv (default "
+                        "50000; 0: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -44,6 +47,7 @@ def _run(args) -> int:
 
     cfg = load_config(args.config, dict(parse_override(s) for s in args.set))
     res = train(cfg, args.method, args.steps, args.seed, args.out, resume=not args.no_resume,
-                n_seeds=args.seeds, progress=not args.no_progress)
+                n_seeds=args.seeds, progress=not args.no_progress,
+                progress_every=args.progress_every)
     print(f"trained {res.steps} steps × {args.seeds} seed(s); run directory: {res.run_dir}")
     return 0

@@ -71,7 +71,16 @@ def env_settings(task: Task | None, config: Any, **given: Any) -> tuple[Task, di
     unknown = set(given) - set(base)
     if unknown:
         raise EnvError(f"unknown env argument(s) {sorted(unknown)}")
-    return task, {k: base[k] if given.get(k) is None else given[k] for k in base}
+    settings = {k: base[k] if given.get(k) is None else given[k] for k in base}
+    if config is not None and cfg.guidance.shaping:
+        # the training env's guidance shaping ([guidance] shaping: the exact values of the
+        # grid abstraction), solved for the config's discount (ltlcert.rl.guidance)
+        from ltlcert.rl.ddpg import DDPGConfig
+        from ltlcert.rl.guidance import build_guidance, scaled_potential
+
+        table = build_guidance(cfg, DDPGConfig.from_dict(cfg.ddpg).gamma)
+        settings["guidance"] = scaled_potential(table, cfg.guidance.shaping)
+    return task, settings
 
 
 def _check_render_mode(render_mode: str | None) -> str | None:

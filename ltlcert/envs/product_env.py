@@ -59,9 +59,10 @@ from ltlcert.automata.reward_kinds import level_table, potential, potential_step
 from ltlcert.envs.car import car_step
 from ltlcert.envs.task import Task
 from ltlcert.envs.workspace import box_distance
-from ltlcert.errors import EnvError
+from ltlcert.errors import ConfigError, EnvError
 
-__all__ = ["ProductEnv", "Q_INIT_STRATEGIES", "register_q_init", "hash_uniforms"]
+__all__ = ["ProductEnv", "Q_INIT_STRATEGIES", "register_q_init", "hash_uniforms",
+           "check_episode_rule"]
 
 # -- q_init strategies ------------------------------------------------------------------------
 QInit = Callable[[Task, np.ndarray], np.ndarray]
@@ -113,6 +114,19 @@ def regression_edges(nxt: np.ndarray, marked: np.ndarray, acc: np.ndarray, trap:
     every = np.where(pending, farther[None], True).all(axis=1)  # (V, q, σ)
     every &= bits.any(axis=1)[:, None, None]
     return every & ~marked & ~acc[None] & ~trap[nxt][None]
+
+
+def check_episode_rule(task: Task) -> None:
+    """Ending an episode on a completed acceptance round is sound only where that round
+    satisfies the formula (an accepting sink: a co-safety task). For a recurrence task it
+    trains a policy for one round, which the guarantee does not cover: ConfigError."""
+    if not task.ldba.first_acceptance_satisfies:
+        raise ConfigError(
+            f"episode.end_on_acceptance = true needs a co-safety formula, whose first "
+            f"completed acceptance round satisfies it; {task.formula} must keep accepting "
+            f"(its acceptance sets are not an accepting sink), and the optimum of one-round "
+            f"episodes need not satisfy it (proofs/theorem.md §6): set "
+            f"episode.end_on_acceptance = false")
 
 
 def _mix(x: np.ndarray) -> np.ndarray:
@@ -170,14 +184,20 @@ class ProductEnv:
     end_on_acceptance : bool — terminate on completing an acceptance round (Algorithm 2);
         default False (infinite-run semantics).
     on_regress : {"ignore", "penalize", "trap"} — what a regression edge does (see above).
-    gamma : float — the discount γ of non-progress edges (``reward_kind = "potential"`` only:
-        it enters the reward through Γ Φ(x′)); the trainer passes ``ddpg.gamma``.
+    gamma : float — the discount γ of non-progress edges (``reward_kind = "potential"``:
+        it enters the reward through Γ Φ(x′)) and of the guidance shaping; the trainer
+        passes ``ddpg.gamma``.
+    guidance : callable ``(state, q, v) -> (N,)``, optional — a potential Ψ added to either
+        reward kind as Γ Ψ(x′) − Ψ(x), Ψ(x′) = 0 on a terminating step, Γ the transition's
+        discount (``ltlcert.rl.guidance.shaping_potential``: the exact values of the grid
+        abstraction); it changes no optimal policy (proofs/theorem.md §6).
     """
 
     def __init__(self, task: Task, n_envs: int, *, q_init: str = "uniform",
                  max_steps: int = 200, seed: int = 0, distance_from: str = "s",
                  auto_reset: bool = True, end_on_acceptance: bool = False,
-                 on_regress: str = "ignore", gamma: float = 0.99):
+                 on_regress: str = "ignore", gamma: float = 0.99,
+                 guidance: Callable | None = None):
         n_envs, max_steps = _count(n_envs, "n_envs"), _count(max_steps, "max_steps")
         if q_init not in Q_INIT_STRATEGIES:
             raise EnvError(f"unknown q_init strategy {q_init!r}; "
@@ -198,6 +218,9 @@ class ProductEnv:
         self.distance_from, self.auto_reset = distance_from, bool(auto_reset)
         self.end_on_acceptance = bool(end_on_acceptance)
         self.on_regress = on_regress
+        if self.end_on_acceptance:
+            check_episode_rule(task)
+        self.guidance = guidance
         self._compile(task)
         self.obs_dim = 4 + self.n_q + self.m
         self.act_dim = 2
@@ -276,6 +299,19 @@ class ProductEnv:
                         r_g=t.r_g, shaping=t.shaping, top=self._top,
                         diameter=t.workspace.diameter)
         return np.where(self._trap[q], 0.0, phi)
+
+    @property
+    def has_potential(self) -> bool:
+        """Whether the reward carries a potential (the potential reward, or guidance): a
+        critic then learns Q − Φ, and ε-jumps compare Q + Φ."""
+        return self.potential_kind or self.guidance is not None
+
+    def total_potential(self, state: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Φ of the reward kind plus the guidance potential, (N,) (0 at traps)."""
+        phi = self.potential(state, q, v)
+        if self.guidance is not None:
+            phi = phi + np.where(self._trap[q], 0.0, self.guidance(state, q, v))
+        return phi
 
     def _obs(self, state: np.ndarray, q: np.ndarray, v: np.ndarray, dtype=np.float32
              ) -> np.ndarray:
@@ -384,6 +420,11 @@ class ProductEnv:
                 round_done & self.end_on_acceptance & ~trap, r_g=task.r_g, gamma=self.gamma)
         else:
             reward = np.where(penalty, task.r_d, np.where(marked, task.r_g, task.r_n * dist))
+        if self.guidance is not None:
+            gain = self.gamma if not self.potential_kind else discount
+            ahead = np.where(terminated | self._trap[q2], 0.0, self.guidance(s2, q2, v2))
+            reward = reward + gain * ahead - np.where(self._trap[q], 0.0,
+                                                      self.guidance(s, q, v))
         final_obs = self._obs(s2, q2, v2)
         info = {"final_obs": final_obs, "accepting": self._acc[q, sigma], "q": q2, "v": v2,
                 "state": s2, "label": sigma, "marked": marked, "trap": trap,
@@ -429,8 +470,8 @@ class ProductEnv:
                            ) -> tuple[np.ndarray, np.ndarray]:
         """Φ of every env now (N,) and after the listed ε-jumps (K,). A critic trained on the
         potential reward learns Q − Φ(x) (Ng et al.), so ε-jumps compare Q + Φ."""
-        alt = self.potential(self.state[env_idx], q_target, self.v[env_idx])
-        return self.potential(self.state, self.q, self.v), alt
+        alt = self.total_potential(self.state[env_idx], q_target, self.v[env_idx])
+        return self.total_potential(self.state, self.q, self.v), alt
 
     def apply_epsilon(self, env_idx: np.ndarray, q_target: np.ndarray) -> np.ndarray:
         """Take ε-edges q → q_target in the given envs (distinct indices); returns obs."""

@@ -195,12 +195,14 @@ def _config_data(path: Path, overrides: Mapping[str, Any]) -> tuple[dict, int]:
     """The config as data, and the version of its evaluation records: 2 (final automaton
     states, q_0 learning curves), or 3 where the automaton's first accepting edge does not
     satisfy the formula (a recurrence task): version 2 cut every trajectory there, which drew
-    nothing of such tasks. Co-safety records are unchanged by 3, so they keep 2 and the
-    committed evaluations of the paper's examples keep their keys."""
+    nothing of such tasks; 4 where, moreover, such a task succeeds on ≥ 3 completed acceptance
+    rounds (``ltlcert.rl.evaluate.RECURRENCE_ROUNDS``) instead of the late-hit criterion.
+    Co-safety records are unchanged by 3 and 4, so they keep 2 and the committed evaluations
+    of the paper's examples keep their keys."""
     from ltlcert.config import build_task, load_config
 
     cfg = load_config(path, overrides)
-    return cfg.to_dict(), 2 if build_task(cfg).ldba.first_acceptance_satisfies else 3
+    return cfg.to_dict(), 2 if build_task(cfg).ldba.first_acceptance_satisfies else 4
 
 
 def build_jobs(plan: Plan) -> list[Job]:

@@ -80,8 +80,15 @@ class ReplayBuffer:
 
     def view(self, rows: torch.Tensor) -> Batch:
         """The batch of the given rows (S, B) (each member its own rows)."""
-        x = self._flat.index_select(0, (rows + self._offsets).view(-1)).view(
+        return self.batch(self.gather(rows))
+
+    def gather(self, rows: torch.Tensor) -> torch.Tensor:
+        """The raw rows (S, B, width) of the given row indices (S, B)."""
+        return self._flat.index_select(0, (rows + self._offsets).view(-1)).view(
             self.n_members, -1, self.width)
+
+    def batch(self, x: torch.Tensor) -> Batch:
+        """A :class:`Batch` of views into raw rows ``x`` (S, B, width) of this layout."""
         s = self._slices
         return Batch(x[..., s["obs"]], x[..., s["actions"]], x[..., s["rewards"]],
                      x[..., s["next_obs"]], x[..., s["terminated"]], x[..., s["truncated"]],

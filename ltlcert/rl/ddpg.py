@@ -372,7 +372,25 @@ class DDPG:
         return batch.rewards + batch.discounts * (1.0 - batch.terminated) * next_q
 
     @torch.inference_mode()
-    def update(self, batch: Batch, metrics: bool = True) -> dict[str, torch.Tensor]:
+    def clone_step(self, obs: torch.Tensor, actions: torch.Tensor, lr: float = 1e-3) -> None:
+        """One behaviour-cloning step of the actors: Adam (its own moments, learning rate
+        ``lr``) on (1/N) Σ ‖π(s) − a‖² over obs (S, N, obs_dim) and actions (S, N, act_dim)."""
+        if getattr(self, "_clone_opt", None) is None:
+            self._clone_opt = FlatAdam(self.actor, lr)
+        cache: list[torch.Tensor] = []
+        pi = self.actor.forward(obs, cache)
+        d_pre = (pi - actions) * (2.0 / obs.shape[1]) * (1.0 - pi * pi)   # through tanh
+        self.actor.backward(cache, d_pre, self._actor_grad_views)
+        self._clone_opt.step(self._actor_grad_views)
+
+    @torch.inference_mode()
+    def sync_actor_target(self) -> None:
+        """Target actors ← online actors (after a warm start)."""
+        torch._foreach_copy_(self.actor_target.tensors(), self.actor.tensors())
+
+    @torch.inference_mode()
+    def update(self, batch: Batch, metrics: bool = True, train_actor: bool = True
+               ) -> dict[str, torch.Tensor]:
         """One DDPG update of every member (Algorithm 2, lines 15–18). With
         ``cfg.flush_denormals`` it runs in flush-to-zero mode, and only it: acting and
         evaluation keep IEEE arithmetic.
@@ -392,11 +410,12 @@ class DDPG:
         decides when to pay for ``.item()``.
         """
         if not self.cfg.flush_denormals:
-            return self._update(batch, metrics)
+            return self._update(batch, metrics, train_actor)
         with flushing_denormals():
-            return self._update(batch, metrics)
+            return self._update(batch, metrics, train_actor)
 
-    def _update(self, batch: Batch, metrics: bool) -> dict[str, torch.Tensor]:
+    def _update(self, batch: Batch, metrics: bool, train_actor: bool = True
+                ) -> dict[str, torch.Tensor]:
         """The update itself (the IEEE or flushed arithmetic is the caller's)."""
         S, n = self.n_members, batch.obs.shape[1]
         # One actor pass: online members on s (for the actor loss, before any update),
@@ -424,7 +443,8 @@ class DDPG:
                                     need_input=True)
         d_pre = d_in[..., self.obs_dim:] * (1.0 - pi * pi)  # through tanh
         self.actor.backward([c[:S] for c in a_cache], d_pre, self._actor_grad_views)
-        self.actor_opt.step(self._actor_grad_views)
+        if train_actor:    # False: a critic warm start (ltlcert.rl.levers)
+            self.actor_opt.step(self._actor_grad_views)
 
         torch._foreach_lerp_(self._target, self._online, self.cfg.tau)   # line 18
         if not metrics:

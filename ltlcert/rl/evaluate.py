@@ -6,13 +6,15 @@ greedily by the critic, no exploration — from the same n initial states
 every method), starting in q_0 with V full, for ``horizon`` steps (600 by default, the paper's
 longest episode), without resets.
 
-**Success criterion.** A trace succeeds when it never enters a trap and, for every acceptance
-set F_i, takes an edge of F_i at least once in the last half of the horizon (steps
-⌊H/2⌋ … H−1). This is a finite-horizon reading of the generalized Büchi condition
-"every F_i infinitely often". For a co-safety formula (all of the paper's examples) it is the
-same as "an accepting transition is reached within the horizon": once the formula is
-satisfied, the LDBA sits in its accepting sink whose self-loop is in every F_i, so the last
-step is accepting too. ``reached_accepting`` (any accepting edge within H) is reported
+**Success criterion.** A trace succeeds when it never enters a trap and, for a co-safety
+formula (all of the paper's examples: the first accepting edge satisfies it), takes an edge
+of every acceptance set F_i at least once in the last half of the horizon (steps ⌊H/2⌋ …
+H−1). That is the same as "an accepting transition is reached within the horizon": once the
+formula is satisfied, the LDBA sits in its accepting sink whose self-loop is in every F_i,
+so the last step is accepting too. For a recurrence formula (e.g. the patrol,
+GF(a & F b) & G ¬c) a trace must complete at least :data:`RECURRENCE_ROUNDS` = 3 acceptance
+rounds (every F_i visited, V reset) within the horizon: a finite-horizon reading of "every
+F_i infinitely often" that a patrol which stops, or never got going, fails. ``reached_accepting`` (any accepting edge within H) is reported
 alongside, and the tests check that both agree on co-safety examples.
 
 The rate comes with a 95% Clopper–Pearson interval (exact binomial; Clopper & Pearson 1934).
@@ -32,7 +34,8 @@ from ltlcert.rl.ddpg import DDPG
 from ltlcert.rl.epsilon import choose_epsilon_jumps
 from ltlcert.rl.networks import dense_forward
 
-__all__ = ["evaluate", "EvalResult", "clopper_pearson", "rollout", "success_criterion"]
+__all__ = ["evaluate", "EvalResult", "clopper_pearson", "rollout", "success_criterion",
+           "completed_rounds", "rounds_needed", "RECURRENCE_ROUNDS"]
 
 
 def clopper_pearson(k: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
@@ -203,18 +206,51 @@ def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | No
             "accepting": hits.any(axis=2).reshape(*shape, -1)}
 
 
-def success_criterion(hits: np.ndarray, trap: np.ndarray) -> np.ndarray:
+#: Completed acceptance rounds a recurrence trace needs within the horizon to succeed.
+RECURRENCE_ROUNDS = 3
+
+
+def rounds_needed(task) -> int | None:
+    """:data:`RECURRENCE_ROUNDS` for a recurrence task (its first accepting edge does not
+    satisfy the formula), None for a co-safety task (the late-hit criterion)."""
+    return None if task.ldba.first_acceptance_satisfies else RECURRENCE_ROUNDS
+
+
+def completed_rounds(hits: np.ndarray) -> np.ndarray:
+    """(...) int: acceptance rounds completed along traces hits (..., H, m) — V starts full,
+    an edge of F_i clears bit i, and a V cleared to 0 counts a round and resets to full
+    (the env's ``info["round"]``)."""
+    m = hits.shape[-1]
+    full = (1 << m) - 1
+    bits = (hits.astype(np.int64) << np.arange(m)).sum(axis=-1)       # (..., H)
+    v = np.full(bits.shape[:-1], full, dtype=np.int64)
+    rounds = np.zeros(bits.shape[:-1], dtype=np.int64)
+    for t in range(bits.shape[-1]):
+        v = v & ~bits[..., t]
+        done = v == 0
+        rounds += done
+        v = np.where(done, full, v)
+    return rounds
+
+
+def success_criterion(hits: np.ndarray, trap: np.ndarray, rounds: int | None = None
+                      ) -> np.ndarray:
     """The success criterion of the module docstring on traces of horizon H.
 
     Parameters
     ----------
     hits : (..., H, m) bool — an edge of F_i was taken at step t.
     trap : (..., H) bool — the step entered a trap.
+    rounds : None (co-safety: the late-hit criterion), or the completed acceptance rounds a
+        recurrence trace needs (:func:`rounds_needed`).
 
     Returns
     -------
-    (...) bool: no trap, and every F_i hit at some step t ≥ ⌊H/2⌋.
+    (...) bool: no trap, and every F_i hit at some step t ≥ ⌊H/2⌋ — or, with ``rounds``, at
+    least ``rounds`` completed acceptance rounds (:func:`completed_rounds`).
     """
+    if rounds is not None:
+        return (completed_rounds(hits) >= rounds) & ~trap.any(axis=-1)
     horizon = hits.shape[-2]
     late = hits[..., horizon // 2:, :].any(axis=-2)
     return late.all(axis=-1) & ~trap.any(axis=-1)
@@ -249,7 +285,7 @@ def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed
     trapped = r["trap"].any(axis=2)
     acc = r["accepting"]
     first = np.where(acc.any(axis=2), acc.argmax(axis=2), -1)
-    return EvalResult(success=success_criterion(r["hits"], r["trap"]),
+    return EvalResult(success=success_criterion(r["hits"], r["trap"], rounds_needed(task)),
                       reached_accepting=acc.any(axis=2),
                       first_accept=first, trapped=trapped, initial_states=np.asarray(states),
                       states=r["states"], q=r["q"], horizon=horizon,

@@ -73,6 +73,7 @@ from ltlcert.outputs import (atomic_file, atomic_write_text, locked_dir, run_met
 from ltlcert.rl.buffer import ReplayBuffer
 from ltlcert.rl.ddpg import DDPG, DDPGConfig, ExplorationNoise
 from ltlcert.rl.epsilon import choose_epsilon_jumps
+from ltlcert.rl.levers import Guided, collect_demonstrations
 
 __all__ = ["train", "TrainResult", "load_agent", "checkpoint_steps", "CURVE_FIELDS", "DIAGNOSTIC_FIELDS",
            "PROGRESS_FIELDS", "DIAGNOSTICS_EVERY", "PROGRESS_EVERY", "RESUME_IGNORES"]
@@ -182,14 +183,18 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
     check_seed_range(seed, n_seeds, "seed")
     dcfg = DDPGConfig.from_dict(cfg.ddpg)
     task = build_task(cfg)
+    guided = Guided.of(cfg, dcfg.gamma) if cfg.guidance.active else None
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
                      seed=seed, distance_from=cfg.reward.distance_from,
                      end_on_acceptance=cfg.episode.end_on_acceptance,
-                     on_regress=cfg.episode.on_regress, gamma=dcfg.gamma)
+                     on_regress=cfg.episode.on_regress, gamma=dcfg.gamma,
+                     guidance=guided.potential if guided else None)
     agent = DDPG(env.obs_dim, env.act_dim, dcfg, n_members=n_seeds, seed=seed)
     buffer = ReplayBuffer(n_seeds, min(dcfg.buffer_size, steps), env.obs_dim, env.act_dim,
                           discounts=env.potential_kind)
-    return dcfg, task, env, agent, buffer
+    if guided is not None and cfg.guidance.demo_steps:
+        guided.demos = collect_demonstrations(env, guided.table, cfg.guidance.demo_steps, seed)
+    return dcfg, task, env, agent, buffer, guided
 
 
 def train(cfg, method: str | None = None, steps: int | None = None, seed: int | None = None,
@@ -225,7 +230,7 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
     method = method or cfg.episode.q_init
     steps = int(cfg.training.steps if steps is None else steps)
     seed = int(cfg.training.seed if seed is None else seed)
-    dcfg, task, env, agent, buffer = _setup(cfg, method, steps, seed, n_seeds)
+    dcfg, task, env, agent, buffer, guided = _setup(cfg, method, steps, seed, n_seeds)
     # One writer per run directory: a second train (or evaluate) on it is refused, so two
     # runs never mix their config.json and checkpoint; the lock also clears temp files that
     # a killed writer left.
@@ -252,6 +257,8 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
             loop = _load(state, agent, buffer, env, rng, gen, noise)
         elif not resume:
             _discard_old_run(run_dir)
+        if loop.t == 0 and guided is not None and cfg.guidance.bc_steps:
+            guided.warm_start(agent, cfg.guidance.bc_steps, dcfg.batch_size, seed)
         atomic_write_text(run_dir / "config.json",
                           json.dumps(with_schema("run_config", {**meta, **run_metadata()}),
                                      indent=2) + "\n")
@@ -262,7 +269,7 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
             with _DeferredInterrupt() as stop:
                 while loop.t < steps:
                     with torch.inference_mode():       # no autograd anywhere: cheaper dispatch
-                        _step(loop, agent, buffer, env, rng, gen, noise, dcfg, seed)
+                        _step(loop, agent, buffer, env, rng, gen, noise, dcfg, seed, guided)
                     probe(loop, agent)
                     if dcfg.checkpoint_every and loop.t % dcfg.checkpoint_every == 0:
                         save()
@@ -302,13 +309,14 @@ class _DeferredInterrupt:
 
 
 def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Generator,
-          gen: torch.Generator, noise: ExplorationNoise, dcfg: DDPGConfig, seed: int) -> None:
+          gen: torch.Generator, noise: ExplorationNoise, dcfg: DDPGConfig, seed: int,
+          guided: "Guided | None" = None) -> None:
     """One environment step of every member, then its gradient update(s)."""
     S = agent.n_members
     members = np.arange(S)
     options = env.epsilon_options() if any(env.task.ldba.eps) else None
     if options is not None and len(options[0]):
-        phi = env.epsilon_potentials(*options[:2]) if env.potential_kind else None
+        phi = env.epsilon_potentials(*options[:2]) if env.has_potential else None
         idx, tgt, greedy = choose_epsilon_jumps(agent, loop.obs, members, options, rng,
                                                 dcfg.epsilon_explore, phi)
         if len(idx):
@@ -332,6 +340,8 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
         eps = noise()
         loop.noise_rms = np.sqrt((eps * eps).mean(axis=1))
         actions = np.clip(pi + eps, -1.0, 1.0)
+    if guided is not None:
+        actions = guided.explore(actions, env, loop.t, rng)
     obs2, reward, terminated, truncated, info = env.step(actions)
     loop.last_row = buffer.add(loop.obs, actions, reward, info["final_obs"], terminated,
                                truncated, info.get("discount"))
@@ -348,7 +358,9 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
     if len(buffer) >= max(dcfg.learning_starts, 1):
         for u in range(dcfg.updates_per_step):
             log = u == 0 and loop.t % DIAGNOSTICS_EVERY == 0
-            m = agent.update(buffer.sample(dcfg.batch_size, gen), metrics=log)
+            batch = (buffer.sample(dcfg.batch_size, gen) if guided is None
+                     else guided.sample(buffer, dcfg.batch_size, gen))
+            m = agent.update(batch, metrics=log)
             if log:
                 _record_diagnostics(loop, m, seed)
 

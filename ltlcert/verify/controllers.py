@@ -282,7 +282,7 @@ def simulate(controller: Controller, task, states: np.ndarray, horizon: int,
     Returns (n,) bool.
     """
     from ltlcert.envs.product_env import ProductEnv
-    from ltlcert.rl.evaluate import success_criterion
+    from ltlcert.rl.evaluate import rounds_needed, success_criterion
 
     n = len(states)
     env = ProductEnv(task, n, q_init="fixed", max_steps=horizon, auto_reset=False)
@@ -297,7 +297,7 @@ def simulate(controller: Controller, task, states: np.ndarray, horizon: int,
         obs, _, _, _, info = env.step(np.asarray(a, dtype=np.float64))
         hits[:, t] = acc[:, q_before, info["label"]].T
         trap[:, t] = info["trap"]
-    return success_criterion(hits, trap)
+    return success_criterion(hits, trap, rounds_needed(task))
 
 
 class AbstractionController:
