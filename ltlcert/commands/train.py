@@ -34,9 +34,9 @@ def register(subparsers) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config value (repeatable)")
     p.add_argument("--no-resume", action="store_true", help="ignore an existing checkpoint")
-    p.add_argument("--progress-every", type=int, default=50_000, metavar="STEPS",
+    p.add_argument("--progress-every", type=int, default=25_000, metavar="STEPS",
                    help="steps between two evaluations written to progress.csv (default "
-                        "50000; 0: none)")
+                        "25000; 0: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 

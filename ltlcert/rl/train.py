@@ -36,7 +36,7 @@ The run directory holds
 * ``diagnostics.csv``: every :data:`DIAGNOSTICS_EVERY` steps, per member, the statistics of
   that step's update (critic loss, actor loss, mean Q, gradient norms) and the RMS of the
   exploration noise added to the action — what a failed seed is diagnosed from;
-* ``progress.csv``: every ``progress_every`` steps (50,000 by default), per member, the success
+* ``progress.csv``: every ``progress_every`` steps (25,000 by default; 50,000 before 2026-12-22), per member, the success
   of the current actor on the config's evaluation states from q_0 (``ltlcert.rl.evaluate``:
   the criterion and horizon of the reported success rate) — the learning curve of Figure 2.
   The evaluation draws from no training stream, so it changes nothing in the run.
@@ -86,7 +86,7 @@ PROGRESS_FIELDS = ("step", "member", "seed", "successes", "n", "rate", "reached_
 #: Steps between two rows of diagnostics.csv (per member).
 DIAGNOSTICS_EVERY = 1000
 #: Default steps between two evaluations of progress.csv.
-PROGRESS_EVERY = 50_000
+PROGRESS_EVERY = 25_000
 METHODS = ("fixed", "uniform")
 
 
