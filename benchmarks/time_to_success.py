@@ -4,8 +4,8 @@ method, variant), guided and unguided side by side, from the committed learning 
     python benchmarks/time_to_success.py [RUN_DIR_OR_ARCHIVE ...] [--out FILE.md]
 
 With no argument it reads every committed archive: ``experiments/results/archive`` (the
-reproduction, unguided) and ``experiments/results/*/archive`` and
-``experiments/results/guided/**/archive`` (the experiments, guided ones included). A run's
+reproduction, unguided) and every ``experiments/results/**/archive`` (the experiments, guided
+ones included), each labelled by its folder. A run's
 record is its ``progress.csv`` (success on the 30 evaluation states from q₀, every 50,000
 steps in the reproduction, every 25,000 in the guided runs: a step is exact up to that
 spacing); the target is the paper's rate of the (config, method), 80% for the patrol
@@ -36,8 +36,7 @@ def _label(archive: Path) -> str:
 def run_dirs(paths: list[str]) -> list[tuple[Path, str]]:
     """(run directory with progress.csv, experiment label) under the given paths, or the
     committed archives."""
-    roots = [Path(p) for p in paths] or [ROOT / "archive", *sorted(ROOT.glob("*/archive")),
-                                         *sorted(ROOT.glob("guided/**/archive"))]
+    roots = [Path(p) for p in paths] or [ROOT / "archive", *sorted(ROOT.glob("**/archive"))]
     found: dict[Path, str] = {}
     for r in roots:
         runs = [r] if (r / "progress.csv").is_file() else sorted(

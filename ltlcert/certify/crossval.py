@@ -10,7 +10,8 @@ evaluated on) and on a grid of start positions (θ = 0, q₀) for the maps:
   the product state (cell containing the car, q, V) — same success criterion;
 * the critic Q(s, π(s)) against the exact optimum v*(cell, q₀) of the objective DDPG was
   trained on (``ltlcert.certify.episodes``: R_p with the episode's termination on a
-  completed acceptance round and ``on_regress``'s penalty and termination), and against the
+  completed acceptance round and ``on_regress``'s penalty and termination; a critic trained
+  with ``[guidance] shaping`` learns Q − Ψ, so Ψ is added back first), and against the
   infinite-run optimum of R_p (the theorem's): Spearman rank correlations (the two are not the
   same quantity — the abstraction's reward is paid per abstract step — so only their
   ordering is compared).
@@ -154,6 +155,12 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
         out["reward_kind"] = task.reward_kind
     if time_scale:
         out["r_n_per_abstract_step"] = task.r_n
+    psi = None
+    if cfg.guidance.shaping:
+        from ltlcert.rl.guidance import build_guidance, scaled_potential
+
+        psi = scaled_potential(build_guidance(cfg, step_gamma), cfg.guidance.shaping)
+        out["critic_plus_guidance"] = True
     seeds = [int(meta.get("seed", 0)) + k for k in range(agent.n_members)]
     maps = {}
     for name, states in (("initial_states", eval_states), ("map", map_states)):
@@ -165,6 +172,9 @@ def crossval(run_dir, *, grid=None, hold: int | None = None, map_size: int = 12,
                               np.ones((len(states), task.ldba.n_acc))], 1).astype(np.float32)
         critic = agent.value(torch.from_numpy(obs)[None].expand(agent.n_members, -1, -1)
                              ).numpy()                                              # (S, n)
+        if psi is not None:    # a guided critic learns Q − Ψ (proofs/theorem.md §6)
+            critic = critic + psi(states, np.full(len(states), task.ldba.initial),
+                                  np.full(len(states), (1 << task.ldba.n_acc) - 1))[None]
         exact, infinite = trained_values[x0], opt.values[x0]
         shared = {"n": len(states), "abstraction_pmax_mean": float(pmax[x0].mean()),
                   "abstraction_p_star_mean": float(p_star[x0].mean()),
