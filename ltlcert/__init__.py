@@ -1,6 +1,6 @@
 """ltlcert: motion planning with LTL goals whose results can be checked.
 
-Layers, each importing only the ones before it (see ``DESIGN.md``):
+Layers, each importing only the ones before it (see ``docs/design.md`` §1):
 ``ltl`` → ``automata`` → ``mdp`` → ``envs`` → ``rl`` → ``abstraction`` → ``certify``.
 """
 

@@ -1,4 +1,4 @@
-"""Grid abstraction of the car into a finite MDP (DESIGN §5)."""
+"""Grid abstraction of the car into a finite MDP (docs/design.md §12)."""
 
 from ltlcert.abstraction.grid import DEFAULT_ACTIONS, Abstraction, Grid, abstract_car, parse_grid
 

@@ -1,4 +1,4 @@
-"""Grid abstraction of the car into a finite MDP (DESIGN.md §5).
+"""Grid abstraction of the car into a finite MDP (docs/design.md §12).
 
 The state space X = [xmin, xmax] × [ymin, ymax] × [-π, π) is cut into ``nx × ny × nθ`` cells;
 cell (i, j, l) is state ``(i * ny + j) * nθ + l``. Documented choices:
@@ -145,7 +145,7 @@ def abstract_car(workspace: Workspace, aps: Sequence[str], grid: Grid = Grid(40,
                  actions: np.ndarray | None = None, samples: int = 8, hold: int = 3,
                  dt: float = DT, integrator: str = "rk4", seed: int = 0,
                  chunk: int = 2_000_000) -> Abstraction:
-    """Build the grid abstraction of the car (DESIGN.md §5).
+    """Build the grid abstraction of the car (docs/design.md §12).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """The annotated LDBA of the paper: Algorithm 1 (b_i maps), traps, the V vector and E-sets.
 
-Everything works on the automaton restricted to the realizable letters Σ_W (DESIGN.md §3):
+Everything works on the automaton restricted to the realizable letters Σ_W (docs/design.md §2):
 edges on other letters are never marked and never used to decide traps.
 
 * **Algorithm 1**, sweep semantics: for each i, g(q) = 1 where q has an F_i edge on a

@@ -2,7 +2,7 @@
 product (``ltlcert.envs.product_env``, ``ltlcert.certify.reward``): one vectorised
 implementation, fed with arrays.
 
-``"paper"`` is R_p (Eq. R_p of the paper; DESIGN.md §3), computed where it always was.
+``"paper"`` is R_p (Eq. R_p of the paper; docs/design.md §7), computed where it always was.
 ``"potential"`` (issue 14, proofs/theorem.md §5) is
 
     R(x, e, x') = R_acc(e) + Γ(e) Φ(x') − Φ(x),

@@ -1,4 +1,4 @@
-"""Theorem audit, hypothesis checks, counterexample search and cross-validation (DESIGN §5).
+"""Theorem audit, hypothesis checks, counterexample search and cross-validation (docs/design.md §12).
 
 See proofs/theorem.md for the statements these modules check.
 """

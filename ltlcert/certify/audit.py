@@ -1,4 +1,4 @@
-"""The theorem audit (DESIGN.md §5, proofs/theorem.md): sweep (γ, r_g) on a finite product.
+"""The theorem audit (docs/design.md §12, proofs/theorem.md): sweep (γ, r_g) on a finite product.
 
 For each r_g and each γ (ascending, warm-started), the shaped-reward optimum π* is solved
 exactly (:func:`ltlcert.certify.exact.optimal_policy`), its satisfaction probability is

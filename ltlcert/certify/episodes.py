@@ -2,7 +2,7 @@
 
 :func:`~ltlcert.certify.reward.shaped_reward` with ``trap_semantics="terminate"`` is R_p on
 infinite runs that end only in a trap: the paper's theorem. Training episodes differ
-(``ltlcert.envs.product_env``, DESIGN.md §3 and docs/deviations.md):
+(``ltlcert.envs.product_env``, docs/design.md §9 and docs/deviations.md):
 
 * ``end_on_acceptance``: the step that completes an acceptance round (its edge clears every
   bit still set in V) pays as usual and *terminates* (no bootstrap);

@@ -1,4 +1,4 @@
-"""The shaped reward R_p (Eq. R_p, trap reading of DESIGN.md §3) on a finite product.
+"""The shaped reward R_p (Eq. R_p, trap reading of docs/design.md §7) on a finite product.
 
 One number per product choice c at x = (s, q, v), with automaton edge e and target q':
 ``r_d`` if q' is a trap; else ``r_g`` if b_v(e) = 1; else ``r_n · d(s, E_{q,v})``.
@@ -251,7 +251,7 @@ def workspace_distances(annotated, workspace, xy: np.ndarray) -> np.ndarray:
     """d(s, E_{q,v}) from positions ``xy`` (n_s, 2) via the workspace's cube distances.
 
     E's guard is ``annotated.e_cubes(q, v)`` (unrealizable letters as don't-cares); the
-    distance to a cube ignores its negative literals (DESIGN.md §3). d = 0 where E is empty.
+    distance to a cube ignores its negative literals (docs/design.md §7). d = 0 where E is empty.
     Returns (2**m, n_q, n_s).
     """
     ldba = annotated.ldba

@@ -1,4 +1,4 @@
-"""``ltlcert abstract CONFIG``: build the grid abstraction of the car (DESIGN.md §5).
+"""``ltlcert abstract CONFIG``: build the grid abstraction of the car (docs/design.md §12).
 
 Examples
 --------

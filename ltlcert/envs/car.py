@@ -1,4 +1,4 @@
-"""The kinematic car of the paper's Section V (DESIGN.md §3), vectorised over N cars.
+"""The kinematic car of the paper's Section V (docs/design.md §10), vectorised over N cars.
 
 State s = (x, y, θ), action a = (v, φ) ∈ [-1, 1]² (speed, steering angle), with
 

@@ -98,7 +98,7 @@ class LtlcertCarEnv(gymnasium.Env):
     Action        ``Box(-1, 1, (2,), float32)``: speed v and steering angle φ (rad);
                   clipped to the box; NaN/inf, a wrong shape, None, strings or booleans
                   raise ``EnvError``
-    Reward        R_p of the paper (DESIGN.md §3): r_d on entering a trap, r_g on a
+    Reward        R_p of the paper (docs/design.md §7): r_d on entering a trap, r_g on a
                   marked edge (under V before the update), else r_n · d(s, E); with
                   ``task.reward_kind = "potential"`` the potential reward of
                   ``ltlcert.automata.reward_kinds`` (``info["discount"]`` = Γ; ``gamma``)
@@ -179,7 +179,7 @@ class LtlcertCarEnv(gymnasium.Env):
         return render_frame(self.task.workspace, self._env.state)
 
     def epsilon_options(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q_target (K,), obs_alt (K, obs_dim)): the available ε-jumps (DESIGN.md §3)."""
+        """(q_target (K,), obs_alt (K, obs_dim)): the available ε-jumps (docs/design.md §8)."""
         _, tgt, alt = self._env.epsilon_options()
         return tgt, alt
 

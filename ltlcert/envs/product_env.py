@@ -1,4 +1,4 @@
-"""The batched product environment M × A_φ with the shaped reward R_p (DESIGN.md §3).
+"""The batched product environment M × A_φ with the shaped reward R_p (docs/design.md §7).
 
 N environments step at once in numpy; no Python loop runs over them. The product state is
 (s, q, V): the car state s = (x, y, θ), the automaton state q and the bit vector V (an int
@@ -7,7 +7,7 @@ mask, full = 2**m − 1 at episode start). One step with action a:
 1. s' = car_step(s, a) (RK4 by default);
 2. the automaton reads the label of the **current** state: σ = L(s), q' = δ(q, σ)
    (the paper's product, q' = δ(q, L(s)));
-3. the reward of the edge e = (q, σ, q') (Eq. (R_p), trap reading of DESIGN.md §3):
+3. the reward of the edge e = (q, σ, q') (Eq. (R_p), trap reading of docs/design.md §7):
    ``r_d`` if q' is a trap; else ``r_g`` if b(e) = 1 under V *before* the update; else
    ``r_n · d(x, E)`` with E the set of positions whose label takes a marked edge out of q under
    V (``annotated.e_cubes(q, V)``) and x the position of s (``distance_from="s"``, default) or
@@ -44,7 +44,7 @@ and whatever the other environments do, and a run is reproducible from its seed.
 positions are uniform in the free workspace (outside every region), headings uniform in
 [-π, π), q_init from the strategy (``fixed``: q_0; ``uniform``: uniform over non-trap states).
 
-ε-edges (DESIGN.md §3 "ε-actions"): ``epsilon_options()`` lists every (env, ε-successor) with the
+ε-edges (docs/design.md §8): ``epsilon_options()`` lists every (env, ε-successor) with the
 observation after the jump, for the critic to compare; ``apply_epsilon`` moves q only (no time
 passes, no reward, V unchanged).
 """

@@ -2,7 +2,7 @@
 
 ``make_task`` is the one place where a formula meets a workspace: it checks that every atomic
 proposition of the formula has a region (:class:`ConfigError` otherwise, before anything is
-trained), translates the formula, and annotates the LDBA over Σ_W (DESIGN.md §3 "Realizable
+trained), translates the formula, and annotates the LDBA over Σ_W (docs/design.md §2, "Realizable
 letters"). ``build_task(cfg)`` does the same from an experiment config.
 """
 

@@ -1,4 +1,4 @@
-"""The workspace: bounds, named box regions, labelling L and distances (DESIGN.md §3).
+"""The workspace: bounds, named box regions, labelling L and distances (docs/design.md §2).
 
 Conventions (documented choices):
 
@@ -7,7 +7,7 @@ Conventions (documented choices):
   contain it (bit i ⇔ ``aps[i]``). Regions whose name is not in ``aps`` are ignored; an ap
   with no region raises :class:`ConfigError` naming it.
 * The **free** workspace is the part of the bounds outside every region (closed regions, so
-  free points are strictly outside): it is where episodes start (DESIGN.md §3 "Episodes") and
+  free points are strictly outside): it is where episodes start (docs/design.md §9) and
   where the fixed evaluation states lie.
 * Distance to a cube (pos_mask, neg_mask) is the Euclidean distance in the plane to the
   intersection of the boxes of its positive literals, negative literals ignored (a lower bound
@@ -170,7 +170,7 @@ class Workspace:
         """Σ_W: (2**k,) bool, the letters some position inside the bounds carries.
 
         Exact for closed boxes: the label is constant on each open cell, open edge and vertex
-        of the grid of all box edges (DESIGN.md §3), so testing the cell centres, the edge
+        of the grid of all box edges (docs/design.md §2), so testing the cell centres, the edge
         midpoints and the grid vertices finds every letter (the edges and vertices matter
         only for boxes that touch).
         """

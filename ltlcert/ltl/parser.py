@@ -1,4 +1,4 @@
-"""An iterative parser for LTL in Spot's syntax (DESIGN.md §3).
+"""An iterative parser for LTL in Spot's syntax (docs/ltl-and-automata.md).
 
 Grammar, from the loosest to the tightest binding (Spot's ``parsetl.yy`` priorities):
 

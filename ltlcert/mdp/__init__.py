@@ -1,4 +1,4 @@
-"""Finite MDPs: sparse model, DRN files, product with an LDBA, exact solvers (DESIGN §5).
+"""Finite MDPs: sparse model, DRN files, product with an LDBA, exact solvers (docs/design.md §12).
 
 Public API: :class:`FiniteMDP`, :func:`product` / :class:`ProductMDP`, :func:`pmax`,
 :func:`solve_discounted`, :func:`evaluate_policy`, :func:`max_reachability`, the qualitative

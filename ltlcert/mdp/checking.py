@@ -1,4 +1,4 @@
-"""LTL model checking of finite MDPs through the LDBA product (DESIGN §5, §6).
+"""LTL model checking of finite MDPs through the LDBA product (docs/design.md §12, §13).
 
 ``pmax`` gives, per MDP state, the maximal probability that a path satisfies the formula, and
 an optimal finite-memory policy (memoryless on product states (s, q, V)). ``evaluate_policy``
@@ -187,7 +187,7 @@ def _layer_order(ldba: LDBA) -> list[int] | None:
 
 
 def _pmax_layers(mdp: FiniteMDP, ldba: LDBA, order: list[int], start: float) -> PmaxResult:
-    """Pmax by automaton layers, without building the product (DESIGN §5 speed-up).
+    """Pmax by automaton layers, without building the product (docs/design.md §12; a speed-up).
 
     In layer q the automaton reads L(s): states with δ(q, L(s)) = q stay in the layer, the
     others leave to the layer q' = δ(q, L(s)) with value max_a Σ P(a, s') X[q', s'], where

@@ -1,4 +1,4 @@
-"""The product M × A of a finite MDP with an LDBA, carrying the V vector (DESIGN §3).
+"""The product M × A of a finite MDP with an LDBA, carrying the V vector (docs/design.md §6).
 
 A product state is (s, q, v). The automaton reads the label of the *current* state, as in the
 paper's product definition: choice a of s in (s, q, v) moves to (s', q', v') with probability
@@ -68,7 +68,7 @@ class ProductMDP(FiniteMDP):
 
     @property
     def choice_v_next(self) -> np.ndarray:
-        """(n_choices,) int64: V after each choice (reset rule of DESIGN §3)."""
+        """(n_choices,) int64: V after each choice (reset rule of docs/design.md §6)."""
         v = self.state_v[self.choice_state]
         return _next_v(v, self.choice_acc, self.full_v) if self.tracks_v else v
 

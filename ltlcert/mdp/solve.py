@@ -214,7 +214,7 @@ def _rounding_allowance(trans: sp.csr_matrix, b: np.ndarray, x: np.ndarray,
 
 def solve_discounted(mdp: FiniteMDP, reward: str | np.ndarray, gamma: float, *,
                      method: str = "vi", tol: float = 1e-8, max_iter: int = 1_000_000) -> SolveResult:
-    """Optimal discounted values max_π E[Σ_t γ^t r(a_t)] per state (DESIGN §5).
+    """Optimal discounted values max_π E[Σ_t γ^t r(a_t)] per state (docs/design.md §12).
 
     Parameters
     ----------

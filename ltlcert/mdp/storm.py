@@ -1,4 +1,4 @@
-"""Optional bridge to the Storm model checker (stormpy ≥ 2.0), for cross-checks (DESIGN §6).
+"""Optional bridge to the Storm model checker (stormpy ≥ 2.0), for cross-checks (docs/design.md §13).
 
 stormpy is imported lazily: nothing else in ltlcert needs it.
 """

@@ -104,7 +104,7 @@ def _train(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
 # -- abstraction ------------------------------------------------------------------------------
 def satisfiable_mask(cfg, states: np.ndarray, grid: tuple[int, int, int]) -> np.ndarray:
     """(N,) bool: Pmax(φ) > 0 from the cell of each state on the grid abstraction
-    (DESIGN.md §5; Lemma 1: reach an end component with a progress edge)."""
+    (docs/design.md §12; Lemma 1: reach an end component with a progress edge)."""
     from ltlcert.abstraction.grid import Grid, abstract_car
     from ltlcert.certify.exact import positive_pmax
     from ltlcert.config import build_task

@@ -88,7 +88,7 @@ class DDPGConfig:
     """Last layers start U(±final_init) (DDPG paper: 3e-3)."""
     epsilon_explore: float = 0.05
     """Probability per step and env, in training, of a random ε-jump when one is available
-    (DESIGN.md §3); otherwise the critic decides."""
+    (docs/design.md §8); otherwise the critic decides."""
     checkpoint_every: int = 50_000
     """Env steps between checkpoints (training loop; 0: only at the end)."""
     threads: int = 1
@@ -351,7 +351,7 @@ class DDPG:
 
     @torch.inference_mode()
     def value(self, obs: torch.Tensor) -> torch.Tensor:
-        """Q^ω(obs, π^θ(obs)): obs (S, N, obs_dim) → (S, N); ranks ε-jumps (DESIGN.md §3)."""
+        """Q^ω(obs, π^θ(obs)): obs (S, N, obs_dim) → (S, N); ranks ε-jumps (docs/design.md §8)."""
         return self.critic(torch.cat([obs, self.actor(obs)], dim=-1))[..., 0]
 
     # -- learning ---------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""ε-actions chosen by the critic (DESIGN.md §3 "ε-actions in continuous control").
+"""ε-actions chosen by the critic (docs/design.md §8).
 
 An ε-edge of the LDBA moves only the automaton state. At each step, for every ε-successor q'
 of the current q, the critic compares Q(s, q', π(s, q')) with Q(s, q, π(s, q)); the env jumps

@@ -1,4 +1,4 @@
-"""Success rate of trained policies from a fixed set of initial states (DESIGN.md §4).
+"""Success rate of trained policies from a fixed set of initial states (docs/design.md §11).
 
 Each member (seed) of a trained agent is run closed loop — deterministic actor, ε-jumps chosen
 greedily by the critic, no exploration — from the same n initial states

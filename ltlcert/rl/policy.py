@@ -3,7 +3,7 @@
 A training run's ``checkpoint.pt`` holds everything needed to resume (replay buffer, Adam
 moments, RNG states): hundreds of megabytes. What a reader needs to re-check an evaluation is
 only the final online actor π^θ and critic Q^ω of every member — the critic too, because the
-closed loop chooses ε-jumps with it (DESIGN.md §3). :func:`export_policy` writes them as
+closed loop chooses ε-jumps with it (docs/design.md §8). :func:`export_policy` writes them as
 
 * ``policy.npz`` — ``actor_w{l}``/``actor_b{l}`` and ``critic_w{l}``/``critic_b{l}``: layer l's
   weights (S, in, out) and biases (S, 1, out) of the S members, float32, exactly the values of

@@ -1,4 +1,4 @@
-"""annotate(): one test per rule of DESIGN.md §3 (Algorithm 1, traps, V vector, b(e), E)."""
+"""annotate(): one test per rule of docs/design.md §4–§7 (Algorithm 1, traps, V vector, b(e), E)."""
 
 from __future__ import annotations
 

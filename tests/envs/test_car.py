@@ -1,4 +1,4 @@
-"""The car against closed-form motion (DESIGN.md §3), clipping, wrapping and bad actions."""
+"""The car against closed-form motion (docs/design.md §10), clipping, wrapping and bad actions."""
 
 import numpy as np
 import pytest

@@ -36,7 +36,7 @@ def test_example1_trace():
     g, n = env.task.r_g, env.task.r_n
     q0 = env.task.ldba.initial
     rs, inf = visit(env, (0, -2.5), (-3, -3), (-3, -3), (0, 0), (2.5, 2.5), (0, 0))
-    # free: distance to a (the a∧b edge is unrealizable, so E(q0) = a — DESIGN.md §3)
+    # free: distance to a (the a∧b edge is unrealizable, so E(q0) = a — docs/design.md §2)
     assert rs[0] == pytest.approx(n * 2.0) and inf[0]["q"] == q0
     assert rs[1] == g and inf[1]["q"] != q0                  # a: marked
     assert rs[2] == pytest.approx(n * math.hypot(5, 5))      # now E = b

@@ -451,3 +451,29 @@ def test_bad_epsilon_arguments_are_env_errors(hand):
         env.apply_epsilon(["0"], [1])
     with pytest.raises(EnvError, match="q_target must be integers"):
         env.apply_epsilon([0], [None])
+
+
+def test_literal_r_d_reading_pays_most_steps():
+    """docs/design.md §5: Eq. (R_p)'s condition "∃σ: b(q, σ, q') = 1" read literally pays r_d
+    on every edge between two states that no marked edge joins, every unmarked self-loop
+    included. On example 1 with random actions that is most steps; the trap reading (the
+    code's) pays r_d on none, since no state is a trap over Σ_W."""
+    from ltlcert.config import build_task, load_config
+    from ltlcert.reproduce.jobs import resolve_config
+
+    task = build_task(load_config(resolve_config("example1")))
+    env = ProductEnv(task, 64, q_init="uniform", seed=3)
+    marked = task.annotated.marked()                      # (2**m, n, 2**k)
+    rng = np.random.default_rng(0)
+    literal_rd = trap_rd = steps = 0
+    for _ in range(200):
+        q, v = env.q.copy(), env.v.copy()
+        _, r, *_, info = env.step(rng.uniform(-1, 1, size=(64, 2)))
+        q2 = info["q"]
+        # some letter σ with a marked edge q → q2 under V
+        joined = np.any(marked[v, q] & (task.ldba.next[q] == q2[:, None]), axis=1)
+        literal_rd += int(np.sum(~joined))
+        trap_rd += int(np.sum(r == task.r_d))
+        steps += 64
+    assert trap_rd == 0
+    assert literal_rd > 0.5 * steps

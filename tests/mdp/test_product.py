@@ -1,4 +1,4 @@
-"""The product M × A: against a direct, loop-based construction of DESIGN §3's definition."""
+"""The product M × A: against a direct, loop-based construction of docs/design.md §6's definition."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The critic's choice of ε-jumps (ltlcert.rl.epsilon, DESIGN.md §3), on a stand-in critic
+"""The critic's choice of ε-jumps (ltlcert.rl.epsilon, docs/design.md §8), on a stand-in critic
 whose values are known: Q(obs) = w_member · obs."""
 
 import numpy as np
