@@ -9,7 +9,7 @@ reward with ``on_regress = "ignore"``, as trained), solves the trained objective
 discount of one abstract step (γ^hold, γ = ``ddpg.gamma``), and tabulates per automaton state
 the median spread max_c Q* − min_c Q* over the satisfiable states (s, q, V full), absolute and
 relative to the range of V* (``ltlcert.certify.action_gaps``). Writes ``OUT/action_gaps.json``
-(with the run's metadata) and ``OUT/action_gaps.md``; default OUT: experiments/results.
+(with the run's metadata) and ``OUT/action_gaps.md``; default OUT: experiments/results/rewards.
 Takes about 6 minutes on one core for the five configs at the default 24×24×12 grid.
 """
 
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS))
     ap.add_argument("--grid", default=None, help="NXxNYxNT (default: the audit grid)")
-    ap.add_argument("--out", type=Path, default=Path("experiments/results"))
+    ap.add_argument("--out", type=Path, default=Path("experiments/results/rewards"))
     args = ap.parse_args(argv)
     out = output_dir(args.out, "--out")
     grid = tuple(int(x) for x in args.grid.split("x")) if args.grid else None

@@ -8,8 +8,8 @@ in both, prints the success rate on the 30 states and on the 1,000 of each side 
 states differ in any outcome (success, first accepting step, trapped, final automaton state),
 so that a retrain can be set against the records of the run it replaces: equal records mean
 the retrain reproduced it; differing ones say by how much. A record of an old archive can be
-read back from git, e.g. ``git worktree add /tmp/old COMMIT`` and
-``/tmp/old/experiments/results/ablation_penalize/archive``.
+read back from git, e.g. ``git worktree add ../old COMMIT`` and
+``../old/experiments/results/ablation_penalize/archive`` (its path before the results were grouped by question).
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ do, and with ``time_scale=True`` (r_n d Σ_{k<hold} γ^k per abstract step) — 
 what changes: the abstraction's P_π*, π* as a car controller, and, per seed, the Spearman
 correlation of the critic with the exact optimum of the trained objective. Writes
 ``OUT/crossval_time_scale.json`` (with the run's metadata) and ``.md``; default OUT:
-experiments/results. About a minute per run and way on one core at 40×40×24.
+experiments/results/patrol/trap. About a minute per run and way on one core at 40×40×24.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("runs", nargs="+", type=Path, help="committed policy directories")
     ap.add_argument("--grid", default=None, help="NXxNYxNT (default: crossval's 40x40x24)")
-    ap.add_argument("--out", type=Path, default=Path("experiments/results"))
+    ap.add_argument("--out", type=Path, default=Path("experiments/results/patrol/trap"))
     args = ap.parse_args(argv)
     out = output_dir(args.out, "--out")
     grid = tuple(int(x) for x in args.grid.split("x")) if args.grid else None

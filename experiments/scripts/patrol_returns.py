@@ -2,14 +2,14 @@
 
     python experiments/scripts/patrol_returns.py [--horizon H] [--out DIR]
 
-For each committed R_p patrol run (``experiments/results/patrol_paper/archive/runs/*``) and
+For each committed R_p patrol run (``experiments/results/patrol/paper/archive/runs/*``) and
 each of its seeds, and for the optimum π* of R_p on the 40×40×24 abstraction (γ_DDPG^hold,
 the crossval jobs' objective) driving the car cell by cell, simulates the car from the 30
 evaluation states and sums the discounted R_p return that DDPG maximises (γ per Δt step,
 episodes end on a trap; H Δt steps, default 1,500, so the tail is below γ^H · 50 / (1 − γ)
 ≈ 0.01). A learned policy with a lower return than π* from a state has not found the optimum
 of its own objective there. Writes ``OUT/patrol_returns.json`` and ``.md`` (default OUT:
-experiments/results/patrol_trap).
+experiments/results/patrol/trap).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-RUNS = Path("experiments/results/patrol_paper/archive/runs")
+RUNS = Path("experiments/results/patrol/paper/archive/runs")
 
 
 def discounted_returns(task, states, act, gamma: float, horizon: int):
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--horizon", type=int, default=1500)
-    ap.add_argument("--out", type=Path, default=Path("experiments/results/patrol_trap"))
+    ap.add_argument("--out", type=Path, default=Path("experiments/results/patrol/trap"))
     args = ap.parse_args(argv)
     out = output_dir(args.out, "--out")
     rows, pistar = [], None

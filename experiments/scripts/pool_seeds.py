@@ -3,7 +3,7 @@
     python experiments/scripts/pool_seeds.py CONFIG SUMMARY_JSON [SUMMARY_JSON ...]
 
 e.g. ``python experiments/scripts/pool_seeds.py example1 experiments/results/summary.json
-experiments/results/example1_seeds3-5/summary.json``. Prints, per method, every seed's rate
+experiments/results/first-reproduction-8e65ffb/example1_seeds3-5/summary.json``. Prints, per method, every seed's rate
 on the 30 evaluation states and on the 1,000-state set, the mean ± std over all seeds, the
 pooled 95% Clopper–Pearson interval, and the gap ours − standard (Newcombe, pooled; Welch's t
 over the per-seed rates for the seed level). The

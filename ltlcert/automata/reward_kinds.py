@@ -30,10 +30,11 @@ implementation, fed with arrays.
   for the distance to E. A marked step (one level down) gains κ r_g / (H + 1); crossing the
   workspace toward E gains as much. Shaping telescopes along every cycle, so no cycle pays.
 
-  (Session 9: the first potential, κ (r_g (H + 1 − h)/(H + 1) + r_n d) with κ = 0.5, gave
+  (The first potential, κ (r_g (H + 1 − h)/(H + 1) + r_n d) with κ = 0.5 (638b39f,
+  experiments/results/rewards/potential_v1), gave
   κ |r_n| = 0.05 per unit of distance — about 0.005 per step of the car, 60× less than this
   one — and trained example 3 case 1 to 3–10% success from q₀ in 1M steps: the car never
-  learnt to leave q₀. README, "Which reward to use".)
+  learnt to leave q₀. docs/car-and-rewards.md, "Which reward to use".)
 
 A transition that *ends* an episode (``terminal``: a trap, or completing an acceptance round
 when episodes end there) has Φ(x') = 0. Completing a round that ends the episode pays r_g, the

@@ -18,7 +18,7 @@ What the theory predicts, and what :func:`action_spreads` measures:
   farmable (proofs/findings.md F1).
 
 ``experiments/scripts/action_gaps.py`` tabulates both on the configs' abstractions
-(``experiments/results/action_gaps.md``).
+(``experiments/results/rewards/action_gaps.md``).
 """
 
 from __future__ import annotations

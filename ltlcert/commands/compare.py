@@ -1,7 +1,7 @@
 """``ltlcert compare BASELINE CANDIDATE``: two reproductions' success rates, seed level.
 
-Example: ``ltlcert compare experiments/results experiments/results/potential
---labels R_p potential --out experiments/results/potential``
+Example: ``ltlcert compare experiments/results experiments/results/rewards/potential
+--labels R_p potential --out experiments/results/rewards/potential``
 """
 
 from __future__ import annotations

@@ -153,6 +153,8 @@ def command_line(args: argparse.Namespace) -> str:
     for name in ("seeds", "seed0", "steps", "jobs", "backend", "ray_address", "out", "work",
                  "archive", "n_eval", "n_large", "horizon", "grid"):
         value = getattr(args, name)
+        if name in ("out", "work", "archive") and value is not None:
+            value = _portable_path(value)
         if value is not None and not (name == "seed0" and value == 0) and not (
                 name == "backend" and value == "process"):
             parts.append(f"--{name.replace('_', '-')} {shlex.quote(str(value))}")
@@ -163,6 +165,19 @@ def command_line(args: argparse.Namespace) -> str:
     parts += [f"--set {shlex.quote(s)}" for s in args.set]
     parts += [f"--flush-group {shlex.quote(g)}" for g in args.flush_group]
     return " ".join(parts)
+
+
+def _portable_path(path: str) -> str | None:
+    """``path`` as the recorded command names it: relative to the working directory when it
+    lies below it, and left out (None) when it is elsewhere on this machine: a directory of
+    one machine reproduces nothing on another, and the results do not depend on it."""
+    p = Path(path)
+    if not p.is_absolute():
+        return path
+    try:
+        return str(p.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return None
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -163,6 +164,21 @@ def _plain(x: Any) -> Any:
     return repr(x)
 
 
+def _relative_paths(x: Any, work: Path) -> Any:
+    """``x`` with every string that names a path under ``work`` made relative to it, so that a
+    job's result (and the archive that holds it) names no directory of the machine it ran on."""
+    if isinstance(x, dict):
+        return {k: _relative_paths(v, work) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_relative_paths(v, work) for v in x]
+    if isinstance(x, str):
+        prefix = str(Path(work).resolve()) + os.sep, str(work) + os.sep
+        for pre in prefix:
+            if x.startswith(pre):
+                return x[len(pre):]
+    return x
+
+
 def _call(fn: Callable, *args: Any, **kwargs: Any) -> Any:
     """Call ``fn`` with the keyword arguments its signature accepts."""
     import inspect
@@ -190,7 +206,7 @@ def _audit(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     res.pop("_maps", None)
     for row in res.get("sweep", []):
         row.pop("failing_states", None)
-    return {"status": "ok", "result": _plain(res)}
+    return {"status": "ok", "result": _relative_paths(_plain(res), work)}
 
 
 def _crossval(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
@@ -204,7 +220,7 @@ def _crossval(p: Mapping[str, Any], work: Path) -> dict[str, Any]:
     res = _call(fn, work / "runs" / p["run"], grid=Grid(*p["grid"], bounds=tuple(p["bounds"])),
                 out_dir=work / "crossval" / p["run"], horizon=int(p["horizon"]),
                 map_size=int(p["map_size"]))
-    return {"status": "ok", "result": _plain(res)}
+    return {"status": "ok", "result": _relative_paths(_plain(res), work)}
 
 
 JOB_KINDS: dict[str, Callable[[Mapping[str, Any], Path], dict[str, Any]]] = {

@@ -150,7 +150,7 @@ def test_time_scale_pays_the_distance_of_every_held_step(tmp_path):
     """The committed patrol policy (R_p, r_d = −10): at the crossval jobs' time scale π*
     satisfies φ from most states; with R_p's distance cost at DDPG's time scale it enters c
     from every one (findings F8), while DDPG's own success does not depend on the scale."""
-    run = Path("experiments/results/patrol_paper/archive/runs/"
+    run = Path("experiments/results/patrol/paper/archive/runs/"
                "example5_patrol-uniform-s0-2-08ca5fc8")
     job = crossval(run, grid=(10, 10, 6), map_size=2, horizon=40, out_dir=tmp_path / "a")
     ddpg = crossval(run, grid=(10, 10, 6), map_size=2, horizon=40, out_dir=tmp_path / "b",

@@ -204,8 +204,8 @@ def _report_only(work, out):
 def test_a_retrain_under_way_leaves_the_archived_policy(reproduction, tmp_path):
     """A landing while a finished job's run is being retrained (its done-marker imported from
     the archive, its checkpoint short of its steps) exported that partial checkpoint as the
-    policy in session 13, where the archive had the records but had lost the policy; the
-    checkpoint is not the result, so nothing of it is exported, and an archived policy stays."""
+    policy (found in the penalize ablation, fixed by 19cfb05, where the archive had the
+    records but had lost the policy); the checkpoint is not the result, so nothing of it is exported, and an archived policy stays."""
     import torch
 
     work, out, run, dst = _landing(reproduction, tmp_path)

@@ -1,7 +1,7 @@
 """The committed reports are current: each committed archive alone regenerates its report's
 ``tables.md`` and ``summary.json`` byte for byte, with the plan that ``run.json`` records —
 the reproduction's (``experiments/results``) and every other report directory that has an
-archive (e.g. the potential-reward runs of issue 14, ``experiments/results/potential``).
+archive (e.g. the potential-reward runs of issue 14, ``experiments/results/rewards/potential``).
 
 ``tests/reproduce/test_archive.py`` checks the mechanism on a small fixture; this test checks
 the repository's own evidence, so that a run added to the archive without regenerating the
@@ -20,8 +20,8 @@ import pytest
 from ltlcert.cli import main
 
 RESULTS = Path(__file__).resolve().parents[2] / "experiments" / "results"
-REPORTS = [d for d in (RESULTS, *sorted(RESULTS.iterdir()))
-           if (d / "run.json").is_file() and (d / "archive").is_dir()]
+REPORTS = sorted(p.parent for p in RESULTS.rglob("run.json")
+                 if (p.parent / "archive").is_dir() and "archive" not in p.parent.parts[-1:])
 
 
 def _committed_plan(report: Path) -> list[str]:
