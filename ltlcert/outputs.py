@@ -14,6 +14,7 @@ import contextlib
 import fcntl
 import importlib.metadata
 import json
+import math
 import os
 import platform
 import re
@@ -26,7 +27,7 @@ from ltlcert.errors import ConfigError, DirectoryLockedError
 
 __all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "dumps_record", "publish_mode",
            "output_dir", "git_commit", "run_metadata", "cpu_model", "locked_dir",
-           "remove_temp_files", "LOCK_NAME", "SCHEMAS", "with_schema"]
+           "remove_temp_files", "LOCK_NAME", "SCHEMAS", "with_schema", "finite_json"]
 
 #: The JSON outputs of ltlcert and the version of each one's layout (docs/schemas.md). A
 #: version goes up when a field is renamed, removed or changes meaning, not when one is added.
@@ -79,6 +80,18 @@ def with_schema(kind: str, data: Any) -> dict[str, Any]:
             **{k: v for k, v in dict(data).items() if k != "schema"}}
 
 
+def finite_json(x: Any) -> Any:
+    """``x`` with every NaN or infinite float replaced by None, so that ``json.dumps`` writes
+    valid JSON (``null``: "not defined") instead of the ``NaN``/``Infinity`` that JSON lacks."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: finite_json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite_json(v) for v in x]
+    return x
+
+
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_file(path) as tmp:
@@ -87,8 +100,9 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
 
 
 def atomic_write_json(path: str | os.PathLike, data: Any, **dumps: Any) -> Path:
-    """Write ``json.dumps(data, **dumps)`` plus a newline to ``path`` atomically."""
-    return atomic_write_text(path, json.dumps(data, **dumps) + "\n")
+    """Write ``json.dumps(data, **dumps)`` plus a newline to ``path`` atomically (NaN and
+    infinities as null: :func:`finite_json`)."""
+    return atomic_write_text(path, json.dumps(finite_json(data), allow_nan=False, **dumps) + "\n")
 
 
 def dumps_record(data: Any) -> str:
@@ -96,7 +110,7 @@ def dumps_record(data: Any) -> str:
     line: the layout of the reproduction's job results. Their per-state records are lists of
     1,000 numbers, which ``indent=1`` spreads over 1,000 lines (three times the bytes, and
     they are committed); ``json.loads`` reads both layouts to the same value."""
-    return _record(data, 0)
+    return _record(finite_json(data), 0)
 
 
 def _record(x: Any, depth: int) -> str:
@@ -106,7 +120,7 @@ def _record(x: Any, depth: int) -> str:
         return "{\n" + ",\n".join(items) + "\n" + outer + "}"
     if isinstance(x, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in x):
         return "[\n" + ",\n".join(inner + _record(v, depth + 1) for v in x) + "\n" + outer + "]"
-    return json.dumps(x)
+    return json.dumps(x, allow_nan=False)
 
 
 def publish_mode(path: str | os.PathLike) -> None:

@@ -227,7 +227,8 @@ def write_json(data: dict, path: str | os.PathLike, experiment: dict | None = No
     run records (``run_metadata()``: versions, git commit, platform) and, if given, the full
     experiment config ``experiment`` (``cfg.to_dict()``) under ``"experiment"``; ``kind``
     names its schema (``ltlcert.outputs.SCHEMAS``)."""
-    from ltlcert.outputs import atomic_write_text, output_dir, run_metadata, with_schema
+    from ltlcert.outputs import (atomic_write_text, finite_json, output_dir, run_metadata,
+                                 with_schema)
 
     path = Path(path)
     output_dir(path.parent, "output directory")
@@ -235,8 +236,9 @@ def write_json(data: dict, path: str | os.PathLike, experiment: dict | None = No
     if experiment is not None:
         clean["experiment"] = experiment
     clean.update(run_metadata())
+    clean = finite_json(json.loads(json.dumps(clean, default=_json_default)))
     atomic_write_text(path, json.dumps(with_schema(kind, clean), indent=1,
-                                       default=_json_default) + "\n")
+                                       allow_nan=False) + "\n")
     return path
 
 

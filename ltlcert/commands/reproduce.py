@@ -9,6 +9,11 @@ Examples
 
 Killed and started again with the same arguments, it skips every finished job and resumes
 the training runs from their checkpoints.
+
+The plan (configs, seeds, steps, seed groups, flushed groups, overrides) is read from
+``OUT/plan.toml`` when that file exists (``--plan FILE`` names another, ``--plan none`` reads
+none); options given on the command line win over the file. So plain
+``ltlcert reproduce --report-only`` rewrites the committed report from the committed plan.
 """
 
 from __future__ import annotations
@@ -91,9 +96,67 @@ def register(subparsers) -> None:
                    help="run only the jobs whose id matches GLOB (repeatable; e.g. "
                         "'evaluate/example1/*'), and the unfinished jobs they depend on; the "
                         "report still covers the whole plan")
+    p.add_argument("--plan", default=None, metavar="FILE",
+                   help="TOML file of plan options (keys: the long option names: seeds, steps, "
+                        "batch-seeds, flush-group, set, configs, ...); 'none' reads none "
+                        "(OUT/plan.toml if it exists; quick: none)")
+    p.add_argument("--allow-partial", action="store_true",
+                   help="with --report-only, exit 0 even if jobs of the plan have not finished")
     p.add_argument("--dry-run", action="store_true",
                    help="print the job graph (and which jobs are done) and exit")
     p.set_defaults(func=run)
+
+
+#: The options a plan file may set (argparse dest names), and whether each is a list.
+PLAN_KEYS = {"seeds": False, "batch_seeds": True, "seed0": False, "steps": False,
+             "configs": True, "n_eval": False, "n_large": False, "horizon": False,
+             "grid": False, "set": True, "flush_group": True, "no_audit": False,
+             "no_crossval": False, "allow_partial": False}
+
+
+def read_plan_file(path: Path) -> dict:
+    """The options of a plan file, checked against :data:`PLAN_KEYS` (``ConfigError`` naming
+    the file and the key)."""
+    import tomllib
+
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"cannot read plan {path}: {exc}") from None
+    out = {}
+    for key, value in data.items():
+        dest = key.replace("-", "_")
+        if dest not in PLAN_KEYS:
+            raise ConfigError(f"{path}: unknown plan key {key!r}; known: "
+                              f"{', '.join(k.replace('_', '-') for k in PLAN_KEYS)}")
+        if PLAN_KEYS[dest]:
+            if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
+                raise ConfigError(f"{path}: {key} must be a list of strings, got {value!r}")
+        elif not isinstance(value, (bool, int, str)) or (
+                isinstance(value, bool) != (dest.startswith("no_") or dest == "allow_partial")):
+            raise ConfigError(f"{path}: {key} has a bad value {value!r}")
+        out[dest] = value
+    return out
+
+
+def apply_plan_file(args: argparse.Namespace) -> Path | None:
+    """Fill the plan options that the command line left at their defaults from the plan file
+    (``--plan``, else ``OUT/plan.toml`` where it exists, none for ``--quick``); returns the
+    file read, if any."""
+    if args.plan == "none" or (args.plan is None and args.quick):
+        return None
+    if args.plan is not None:
+        path = Path(args.plan)
+        if not path.is_file():
+            raise ConfigError(f"--plan {args.plan}: no such file")
+    else:
+        path = Path(args.out or "experiments/results") / "plan.toml"
+        if not path.is_file():
+            return None
+    for dest, value in read_plan_file(path).items():
+        if getattr(args, dest) in (None, False, []):
+            setattr(args, dest, str(value) if dest == "grid" else value)
+    return path
 
 
 def plan_from_args(args: argparse.Namespace):
@@ -188,6 +251,7 @@ def run(args: argparse.Namespace) -> int:
     from ltlcert.reproduce.report import console_table
     from ltlcert.reproduce.runner import is_done
 
+    plan_file = apply_plan_file(args)
     plan = plan_from_args(args)
     # A file where a directory belongs would fail every job on its own: refuse it up front
     # (a dry run only looks, so it creates nothing).
@@ -207,6 +271,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if plan.quick:
         print("QUICK RUN — reduced budget, not the paper's numbers", flush=True)
+    if plan_file is not None:
+        print(f"plan: {plan_file}", file=sys.stderr, flush=True)
     log = lambda msg: print(f"[reproduce] {msg}", file=sys.stderr, flush=True)  # noqa: E731
     # One reproduction per work (and report) directory: a second one is refused. Holding
     # the lock, the temp files that a killed run's jobs left under work/jobs are removed
@@ -236,6 +302,11 @@ def run(args: argparse.Namespace) -> int:
     core = [j for j in [*rep.failed, *rep.blocked] if j.split("/")[0] not in OPTIONAL_KINDS]
     if args.report_only:
         if rep.blocked:
-            print(f"report only: {len(rep.blocked)} job(s) not finished, left out of the tables")
+            print(f"report only: {len(rep.blocked)} job(s) of the plan not finished, left out "
+                  f"of the tables: {', '.join(rep.blocked)}", file=sys.stderr)
+            if not args.allow_partial:
+                print("error: the report is partial (--allow-partial accepts that)",
+                      file=sys.stderr)
+                return 1
         return 0
     return 1 if core else 0

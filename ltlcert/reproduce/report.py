@@ -28,7 +28,7 @@ from ltlcert.reproduce.runner import is_done, load_result
 from ltlcert.reproduce.stats import (binomial_greater_than, clopper_pearson,
                                      mann_whitney_greater, mean_std, newcombe_difference,
                                      t_greater_than, welch_difference)
-from ltlcert.outputs import atomic_write_text, with_schema
+from ltlcert.outputs import atomic_write_text, finite_json, with_schema
 
 __all__ = ["summarize", "finished_ids", "finished_evaluations", "markdown_tables",
            "write_report", "format_table", "console_table", "run_label", "seed_level_table"]
@@ -415,9 +415,9 @@ def write_report(jobs: Sequence[Job], work: Path, out: Path, meta: Mapping[str, 
             e["seeds"] for by in summary.values() for e in by.values()):
         return summary   # nothing evaluated yet: keep the report that is there
     # "schema" sits beside the config stems: it is no config name (a stem is a file name).
-    atomic_write_text(out / "summary.json", json.dumps(with_schema("summary", summary),
-                                                       indent=1, sort_keys=True,
-                                                       allow_nan=True) + "\n")
+    atomic_write_text(out / "summary.json", json.dumps(
+        with_schema("summary", finite_json(summary)), indent=1, sort_keys=True,
+        allow_nan=False) + "\n")
     atomic_write_text(out / "tables.md", "# Reproduction of the paper's Tables\n\n"
                       + _provenance_lines(summary) + "\n"
                       + markdown_tables(summary, meta.get("label")))

@@ -11,7 +11,6 @@ report, or a change to the report's code that changes the committed tables, fail
 from __future__ import annotations
 
 import json
-import shlex
 import shutil
 from pathlib import Path
 
@@ -24,30 +23,53 @@ REPORTS = sorted(p.parent for p in RESULTS.rglob("run.json")
                  if (p.parent / "archive").is_dir() and "archive" not in p.parent.parts[-1:])
 
 
-def _committed_plan(report: Path) -> list[str]:
-    """The arguments of the committed report-only invocation, less its --work and --out."""
-    argv = shlex.split(json.loads((report / "run.json").read_text())["command"])
-    assert argv[:2] == ["ltlcert", "reproduce"] and "--report-only" in argv, argv
-    args = argv[2:]
-    for flag in ("--work", "--out"):
-        if flag in args:
-            i = args.index(flag)
-            args = args[:i] + args[i + 2:]
-    return args
-
-
 def test_every_report_with_an_archive_is_checked():
     assert RESULTS in REPORTS
+    for report in REPORTS:
+        assert (report / "plan.toml").is_file(), f"{report} has an archive but no plan.toml"
 
 
 @pytest.mark.parametrize("report", REPORTS, ids=lambda d: str(d.relative_to(RESULTS.parent)))
 def test_committed_archive_regenerates_the_committed_report(report, tmp_path, capsys):
     archive = tmp_path / "archive"
     shutil.copytree(report / "archive", archive)
-    code = main(["reproduce", *_committed_plan(report), "--no-figures", "--archive",
-                 str(archive), "--out", str(tmp_path / "out"), "--work", str(tmp_path / "work")])
-    assert code == 0, capsys.readouterr().out
+    code = main(["reproduce", "--report-only", "--plan", str(report / "plan.toml"),
+                 "--no-figures", "--archive", str(archive), "--out", str(tmp_path / "out"),
+                 "--work", str(tmp_path / "work")])
+    assert code == 0, capsys.readouterr()
     for name in ("tables.md", "summary.json"):
         assert (tmp_path / "out" / name).read_bytes() == (report / name).read_bytes(), (
             f"{report.relative_to(RESULTS.parent)}/{name} is not what its committed archive "
-            f"regenerates: run its report-only command (README) and commit its output")
+            f"regenerates: run `ltlcert reproduce --report-only --out DIR` and commit its output")
+        json.loads((tmp_path / "out" / "summary.json").read_text(),
+                   parse_constant=lambda c: pytest.fail(f"summary.json holds {c}"))
+
+
+def test_plain_report_only_in_a_fresh_clone_regenerates_the_committed_report(
+        tmp_path, monkeypatch, capsys):
+    """`ltlcert reproduce --report-only` with no other argument, in a directory laid out like
+    a fresh clone (the committed plan and archive, no runs/), writes the committed tables.md
+    and summary.json byte for byte."""
+    clone = tmp_path / "experiments" / "results"
+    clone.mkdir(parents=True)
+    shutil.copy(RESULTS / "plan.toml", clone / "plan.toml")
+    shutil.copytree(RESULTS / "archive", clone / "archive")
+    monkeypatch.chdir(tmp_path)
+    assert main(["reproduce", "--report-only"]) == 0, capsys.readouterr()
+    for name in ("tables.md", "summary.json"):
+        assert (clone / name).read_bytes() == (RESULTS / name).read_bytes(), name
+
+
+def test_report_only_with_unfinished_jobs_fails_naming_them(tmp_path, monkeypatch, capsys):
+    """A plan whose jobs are not all in the archive: exit 1 naming them, or 0 with
+    --allow-partial."""
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "plan.toml").write_text("seeds = 1\nsteps = 1000\nconfigs = [\"example1\"]\n"
+                                   "no-audit = true\nno-crossval = true\n")
+    argv = ["reproduce", "--report-only", "--no-figures", "--out", str(out),
+            "--work", str(tmp_path / "work")]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "train/example1/fixed/s0" in err and "--allow-partial" in err
+    assert main([*argv, "--allow-partial"]) == 0
