@@ -10,8 +10,8 @@ gymnasium nor numpy: it puts a finder on ``sys.meta_path`` that waits for
 entry points are strings, so nothing of ltlcert is imported until an env is made). It must
 never break the interpreter's start, so any failure is silent (the worst case: ids not
 registered, as without the plugin). An editable install (``pip install -e``) gets no
-``.pth`` from setuptools: there ``import ltlcert.envs.gym`` registers the ids, or use
-``gymnasium.make("ltlcert.envs.gym:ltlcert/Car-v0")``.
+``.pth`` from setuptools: there ``import ltlcert`` (which calls :func:`install`) registers
+the ids, so ``gymnasium.make("ltlcert:ltlcert/Car-v0")`` works in every install.
 """
 
 from __future__ import annotations

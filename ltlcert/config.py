@@ -481,10 +481,27 @@ def _apply_overrides(data: dict, overrides: Mapping[str, Any] | None) -> dict:
     return data
 
 
+def shipped_config(p: Path) -> Path:
+    """``p`` itself if it is a file, or else the shipped config of that name, if any."""
+    if p.is_file() or p.suffix not in ("", ".toml") or p.parent not in (
+            Path("."), Path("experiments")):
+        return p
+    from ltlcert.reproduce.jobs import config_dirs   # the one list of config directories
+
+    for base in config_dirs():
+        if (base / f"{p.stem}.toml").is_file():
+            return base / f"{p.stem}.toml"
+    return p
+
+
 def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None
                 ) -> ExperimentConfig:
-    """Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values."""
-    p = Path(path)
+    """Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values.
+
+    ``path`` may name a shipped config: ``example1``, ``example1.toml`` or
+    ``experiments/example1.toml`` that is not a file here is looked up where ``ltlcert
+    reproduce`` finds its configs (``./experiments``, the checkout, the installed package)."""
+    p = shipped_config(Path(path))
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as e:

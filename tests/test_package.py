@@ -1,4 +1,4 @@
-"""The package as a user installs it (issue 15 items 5 and 6): a wheel built from this tree,
+"""The package as a user installs it: a wheel built from this tree,
 installed into a fresh venv outside the checkout, carries the paper's configs (``ltlcert
 reproduce --dry-run`` finds them), LICENSE, and the gymnasium hook
 (``gymnasium.make("ltlcert/Car-v0")`` without importing ltlcert). Nothing is downloaded:
@@ -26,6 +26,23 @@ def _run(args, **kw):
     out = subprocess.run(args, env=env, capture_output=True, text=True, timeout=120, **kw)
     assert out.returncode == 0, out.stdout + out.stderr
     return out.stdout
+
+
+def _version() -> str:
+    """``__version__`` as ltlcert/__init__.py writes it (the one place it is written)."""
+    import re
+
+    text = (ROOT / "ltlcert" / "__init__.py").read_text()
+    return re.search(r'^__version__ = "([^"]+)"$', text, re.M).group(1)
+
+
+def test_the_version_is_written_once():
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert "version" not in meta["project"] and "version" in meta["project"]["dynamic"]
+    assert meta["tool"]["setuptools"]["dynamic"]["version"] == {"attr": "ltlcert.__version__"}
+    import ltlcert
+
+    assert ltlcert.__version__ == _version()
 
 
 @pytest.fixture(scope="module")
@@ -105,8 +122,31 @@ def test_license_and_citation():
     yaml = pytest.importorskip("yaml")
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
     assert cff["cff-version"] == "1.2.0" and cff["type"] == "software"
-    assert cff["version"] == meta["version"] and cff["license"] == "MIT"
+    assert cff["version"] == _version() and cff["license"] == "MIT"
     assert {"message", "title", "authors"} <= set(cff)
     paper = cff["references"][0]
     assert paper["title"].startswith("Continuous Motion Planning with Temporal Logic")
     assert [a["family-names"] for a in paper["authors"]] == ["Wang", "Li", "Smith", "Liu"]
+
+
+@pytest.mark.slow
+def test_the_wheel_trains_a_shipped_config_by_name(installed):
+    """Outside the checkout, `ltlcert train example1` finds the wheel's config; the wheel
+    carries py.typed and its version; the description is the README."""
+    import zipfile
+
+    wheel, venv, tmp = installed
+    names = zipfile.ZipFile(wheel).namelist()
+    assert "ltlcert/py.typed" in names
+    meta = zipfile.ZipFile(wheel).read(next(n for n in names if n.endswith("/METADATA")))
+    assert f"Version: {_version()}" in meta.decode()
+    assert (ROOT / "README.md").read_text().split("\n")[0] in meta.decode()
+    run = tmp / "train"
+    run.mkdir()
+    _run([str(venv / "bin" / "ltlcert"), "train", "example1", "--steps", "100", "--out",
+          "run", "--no-progress"], cwd=run)
+    assert (run / "run" / "config.json").is_file() and (run / "run" / "checkpoint.pt").is_file()
+    out = _run([str(venv / "bin" / "python"), "-c",
+                "import gymnasium; e = gymnasium.make('ltlcert:ltlcert/Car-v0'); "
+                "print(e.reset(seed=0)[0].shape)"], cwd=tmp)
+    assert out.strip() == "(8,)"

@@ -70,7 +70,9 @@ def register(subparsers) -> None:
     p.add_argument("--n-tight", type=int, default=1000,
                    help="size of the second evaluation set (seed + 1; default 1000)")
     p.add_argument("--out-dir", default=None,
-                   help="where certify.json / certify.png go (default: the run directory)")
+                   help="where certify.json / certify.png go (default: a training run's "
+                        "directory; for a policy directory runs/certify/NAME, never the "
+                        "policy's own)")
     p.add_argument("--json", action="store_true", help="print the JSON result")
     p.set_defaults(func=run)
 
@@ -91,8 +93,12 @@ def run(args) -> int:
     # (13× slower measured on 2 busy cores); the work is vectorised over boxes anyway.
     torch.set_num_threads(1)
     src = Path(args.run)
+    run_dir = src if src.is_dir() else src.parent
+    # A training run's directory takes its certificate; a policy directory (a committed
+    # archive's) is never written into: its certificate goes to runs/certify/<name>.
     dest = output_dir(args.out_dir if args.out_dir is not None else
-                      (src if src.is_dir() else src.parent), "--out-dir")
+                      run_dir if (run_dir / "checkpoint.pt").is_file() else
+                      Path("runs") / "certify" / run_dir.name, "--out-dir")
     g = parse_grid(args.grid)
     agent, meta = load_agent(src)
     cfg = config_from_dict(meta["experiment"])

@@ -102,3 +102,16 @@ def test_policy_simulation_is_the_evaluation(tiny_run):
     pc = PolicyController(agent.actor, task.ldba.n_states, task.ldba.n_acc)
     ev = evaluate(agent, task, states=states, horizon=60).success[0]
     assert np.array_equal(simulate(pc, task, states, 60), ev)
+
+
+def test_certify_never_writes_into_a_policy_directory(tiny_run, tmp_path, monkeypatch, capsys):
+    from ltlcert.rl.policy import export_policy
+    from ltlcert.rl.train import load_agent
+
+    policy = export_policy(*load_agent(tiny_run), tmp_path / "policy" / "example1-run")
+    before = sorted(p.name for p in policy.iterdir())
+    monkeypatch.chdir(tmp_path)
+    assert main(["certify", str(policy), "--engine", "abstraction", "--grid", "8x8x6",
+                 "--hold", "5", "--budget", "0", "--horizon", "30", "--n-tight", "20"]) == 0
+    assert sorted(p.name for p in policy.iterdir()) == before
+    assert (tmp_path / "runs" / "certify" / "example1-run" / "certify.json").is_file()
