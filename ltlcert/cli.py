@@ -19,7 +19,7 @@ from ltlcert import __version__
 from ltlcert.commands._text import plain_help
 from ltlcert.errors import LtlcertError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "reference"]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -38,6 +38,28 @@ def build_parser() -> argparse.ArgumentParser:
             importlib.import_module(f"ltlcert.commands.{info.name}").register(subparsers)
     plain_help(parser)    # the descriptions are module docstrings: no ``markup`` in --help
     return parser
+
+
+def reference(width: int = 96) -> str:
+    """docs/cli.md: every command's ``--help``, as Markdown (``python -m ltlcert.cli
+    --reference > docs/cli.md`` writes it; a test checks that it is current)."""
+    old = os.environ.get("COLUMNS")
+    os.environ["COLUMNS"] = str(width)      # argparse wraps to $COLUMNS
+    try:
+        parser = build_parser()
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parts = ["# Command-line reference", "",
+                 "Generated from `--help` by `python -m ltlcert.cli --reference > docs/cli.md`;"
+                 " `tests/test_readme.py` checks that it is current.", "",
+                 "```", parser.format_help().rstrip(), "```"]
+        for name, cmd in sorted(sub.choices.items()):
+            parts += ["", f"## ltlcert {name}", "", "```", cmd.format_help().rstrip(), "```"]
+        return "\n".join(parts) + "\n"
+    finally:
+        if old is None:
+            os.environ.pop("COLUMNS", None)
+        else:
+            os.environ["COLUMNS"] = old
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -60,4 +82,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:] == ["--reference"]:
+        sys.stdout.write(reference())
+        sys.exit(0)
     sys.exit(main())

@@ -103,7 +103,7 @@ class Plan:
     # Training groups ("example1/uniform/s3-5", as in the train job's id) trained with
     # ddpg.flush_denormals = true although the plan's other groups are not: the only setting
     # that may differ inside a (config, method)'s seeds, since it changes values below
-    # 1.2e-38 only (README, "Denormals"). It enters those groups' keys and nothing else's.
+    # 1.2e-38 only (docs/training.md, "Denormals"). It enters those groups' keys and nothing else's.
     flushed_groups: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:

@@ -64,7 +64,7 @@ class DDPGConfig:
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of actor and critic. The DDPG paper's (400, 300) costs ~4.5×
     more per step here (matrix products dominate: ~2 h per 1M-step run on one core); (64, 64)
-    keeps a 1M-step run of example 1 under 30 minutes on one core (README, "DDPG"). Set
+    keeps a 1M-step run of example 1 under 30 minutes on one core (docs/training.md). Set
     ``hidden = [400, 300]`` in ``[ddpg]`` for the paper's size."""
     batch_size: int = 64
     """Minibatch size N (DDPG paper: 64)."""
@@ -99,7 +99,7 @@ class DDPGConfig:
     (``torch.set_flush_denormal``). The critic's L2 weight decay drives the weights of units
     that get no gradient towards 0 through the float32 denormal range (< 1.2·10⁻³⁸), where
     x86 multiplies are ~100× slower: at 1M steps two thirds of the critic's weights are
-    denormal, and a training step costs ~3.7× what it costs with them flushed (README,
+    denormal, and a training step costs ~3.7× what it costs with them flushed (docs/training.md,
     "DDPG"). Flushing changes numbers only below 1.2·10⁻³⁸, but it changes bits, so the
     default stays off: the committed runs were trained without it and replay bit for bit.
     The mode is per CPU thread and torch's worker threads do not inherit it, so it needs
