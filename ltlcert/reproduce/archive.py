@@ -39,7 +39,8 @@ from ltlcert.outputs import atomic_file, atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job
 from ltlcert.reproduce.runner import job_dir
 
-__all__ = ["export_archive", "import_archive", "DIAGNOSTICS_STRIDE", "ARCHIVE_NAME"]
+__all__ = ["export_archive", "export_run", "import_archive", "DIAGNOSTICS_STRIDE",
+           "ARCHIVE_NAME"]
 
 ARCHIVE_NAME = "archive"
 #: Steps between two committed rows of diagnostics.csv (the run directory has every 1,000).
@@ -91,10 +92,19 @@ def export_archive(jobs: Sequence[Job], work: Path, archive: Path,
 def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
     from ltlcert.config import build_task
     from ltlcert.reproduce.tasks import config_of
+
+    return export_run(src, dst, build_task(config_of(job.params["config"])).ldba)
+
+
+def export_run(src: Path, dst: Path, ldba) -> list[Path]:
+    """Export the committable files of the finished training run ``src`` (with automaton
+    ``ldba``) to ``dst``: learning, progress, strided diagnostics, stages and the policy;
+    nothing while its checkpoint is short of its steps. Returns the paths written."""
     from ltlcert.rl.curves import LEARNING_FIELDS, q0_reward_bins, read_csv_rows
     from ltlcert.rl.policy import export_policy, is_exported
     from ltlcert.rl.train import checkpoint_steps, load_agent
 
+    src, dst = Path(src), Path(dst)
     if not (src / "checkpoint.pt").exists():      # imported from the archive: nothing new
         return []
     meta = json.loads((src / "config.json").read_text())
@@ -103,7 +113,6 @@ def _export_run(src: Path, dst: Path, job: Job) -> list[Path]:
         # A retrain of a run whose finished job came from the archive (its done-marker was
         # imported) is still under way: its checkpoint is not the result. Keep the archive's.
         return []
-    ldba = build_task(config_of(job.params["config"])).ldba
     agent, meta = load_agent(src)
     if is_exported(agent, meta, dst):
         if (dst / "stages.csv").exists():

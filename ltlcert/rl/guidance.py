@@ -70,15 +70,16 @@ class Guidance:
         j0 = np.minimum(np.floor(fy).astype(np.int64), g.ny - 2) if g.ny > 1 else 0 * fy
         l0 = np.floor(ft).astype(np.int64)
         wx, wy, wt = fx - i0, fy - j0, ft - l0
-        table = self.values[np.asarray(v), np.asarray(q)]            # (N, nx, ny, nθ)
-        rows = np.arange(len(state))
+        # flat indices into values: no (N, nx, ny, nθ) copy of the tables per call
+        flat = self.values.reshape(-1)
+        base = (np.asarray(v) * self.values.shape[1] + np.asarray(q)) * g.nx
         out = np.zeros(len(state))
         for di, ax in ((0, 1 - wx), (1, wx)):
             for dj, ay in ((0, 1 - wy), (1, wy)):
+                row = ((base + np.minimum(i0 + di, g.nx - 1)) * g.ny
+                       + np.minimum(j0 + dj, g.ny - 1)) * g.nt
                 for dl, at in ((0, 1 - wt), (1, wt)):
-                    out += ax * ay * at * table[rows, np.minimum(i0 + di, g.nx - 1),
-                                                np.minimum(j0 + dj, g.ny - 1),
-                                                (l0 + dl) % g.nt]
+                    out += ax * ay * at * flat[row + (l0 + dl) % g.nt]
         return out
 
     def action(self, state: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
