@@ -464,7 +464,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     key, value = (s.strip() for s in text.split("=", 1))
     try:
         return key, tomllib.loads(f"v = {value}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):    # a deep [[[…]]] is no TOML value
         return key, value
 
 
@@ -484,16 +484,16 @@ def _apply_overrides(data: dict, overrides: Mapping[str, Any] | None) -> dict:
 def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None
                 ) -> ExperimentConfig:
     """Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values."""
+    from ltlcert.inputs import MAX_CONFIG_BYTES, check_depth, read_text
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"cannot read config {str(p)!r}: {e.strerror}") from e
-    except UnicodeDecodeError as e:    # TOML and JSON files are UTF-8 by definition
-        raise ConfigError(f"{p}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+    # TOML and JSON files are UTF-8 by definition; size and nesting are capped before parsing
+    fail = lambda m: ConfigError(f"{p}: {m}")  # noqa: E731
+    text = read_text(p, MAX_CONFIG_BYTES, fail, "config")
+    check_depth(text, fail)
     try:
         data = json.loads(text) if p.suffix == ".json" else tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as e:
         raise ConfigError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'TOML'}: {e}"
                           ) from e
     _check_table(data, "the config (its top level)", str(p))   # overrides index into it

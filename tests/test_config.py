@@ -226,10 +226,10 @@ def test_non_utf8_config_names_the_file(tmp_path, capsys):
 
     p = tmp_path / "bom.toml"
     p.write_bytes(b"\xff\xfename = 'x'\n")
-    with pytest.raises(ConfigError, match=r"bom\.toml: not UTF-8"):
+    with pytest.raises(ConfigError, match=r"bom\.toml: not a UTF-8 text file"):
         load_config(p)
     assert main(["abstract", str(p)]) == 2
-    assert "not UTF-8" in capsys.readouterr().err
+    assert "not a UTF-8 text file" in capsys.readouterr().err
 
 
 def test_saved_configs_get_the_umask_mode_not_mkstemps_0600(tmp_path):

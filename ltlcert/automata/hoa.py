@@ -32,7 +32,8 @@ from ltlcert.automata.guards import cubes_of, guard_to_hoa, guard_to_string
 from ltlcert.automata.ldba import LDBA, check_acc_sets, check_ldba
 from ltlcert.errors import AutomatonError, HOAError
 
-__all__ = ["to_hoa", "from_hoa", "EPSILON_AP", "MAX_HOA_APS", "MAX_HOA_STATES", "MAX_HOA_TABLE"]
+__all__ = ["to_hoa", "from_hoa", "read_hoa", "EPSILON_AP", "MAX_HOA_APS", "MAX_HOA_STATES", "MAX_HOA_TABLE",
+           "MAX_HOA_BYTES"]
 
 EPSILON_AP = "epsilon"
 #: Dense letter tables have 2**k columns: refuse more propositions than this.
@@ -43,8 +44,14 @@ MAX_HOA_APS = 16
 MAX_HOA_STATES = 100_000
 #: Bound on states × letters of the dense tables (``next[q, σ]``: 8 bytes each, 256 MiB).
 MAX_HOA_TABLE = 1 << 25
+#: Longest HOA text read (the tokenizer is a Python loop, about a second per few MB).
+MAX_HOA_BYTES = 16 << 20
 #: HOA's own bound on integers.
 _HOA_INT_LIMIT = 2 ** 31 - 1
+#: Longest integer token converted (int() of thousands of digits is slow, and refused
+#: past 4,300); shorter ones past _HOA_INT_LIMIT get the range check's message.
+_MAX_DIGITS = 30
+_DIGITS = frozenset("0123456789")
 
 _PART_HEADER = "ltlcert-deterministic-part"
 _COMPOSED_HEADER = "ltlcert-composed-epsilon"
@@ -205,12 +212,15 @@ def _tokenize(text: str, source: str | None) -> list[_Tok]:
                     break
             else:
                 raise HOAError(f"unexpected {text[i:i + 10]!r}", line, source)
-        elif c.isdigit():
+        elif c in _DIGITS:      # not str.isdigit: it accepts "²", which int() refuses
             j = i
-            while j < n and text[j].isdigit():
+            while j < n and text[j] in _DIGITS:
                 j += 1
             if j - i > 1 and c == "0":
                 raise HOAError(f"integer {text[i:j]!r} has a leading zero", line, source)
+            if j - i > _MAX_DIGITS:     # before int(), whose cost grows with the digits
+                raise HOAError(f"integer {text[i:i + 12]}... has {j - i} digits (HOA integers "
+                               f"are < 2**31)", line, source)
             toks.append(_Tok("INT", text[i:j], line))
             i = j
         elif c.isalpha() or c in "_@":
@@ -652,6 +662,15 @@ def _add_eps(auto: _Automaton, q: int, edge: _Edge, marks: int, src) -> None:
         auto.eps[q].append(edge.target)
 
 
+def read_hoa(path) -> LDBA:
+    """:func:`from_hoa` of a file of at most :data:`MAX_HOA_BYTES` bytes of UTF-8 (checked
+    before reading); HOAError naming the file otherwise."""
+    from ltlcert.inputs import read_text
+
+    name = str(path)
+    return from_hoa(read_text(path, MAX_HOA_BYTES, lambda m: HOAError(m, source=name)), name)
+
+
 def from_hoa(text: str, source: str | None = None) -> LDBA:
     """Read a HOA v1 automaton into an equivalent LDBA (Definition 2 of the paper).
 
@@ -672,6 +691,9 @@ def from_hoa(text: str, source: str | None = None) -> LDBA:
     HOAError
         With the 1-based line of the problem for any malformed or unsupported input.
     """
+    if len(text) > MAX_HOA_BYTES:
+        raise HOAError(f"the text has {len(text)} characters; at most {MAX_HOA_BYTES} are "
+                       f"read", None, source)
     parsed = _parse_structure(text, source)
     auto = _read(parsed)
     if _PART_HEADER in parsed.headers:

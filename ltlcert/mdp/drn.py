@@ -34,8 +34,12 @@ structure of a PRISM model (``rewards ... endrewards``) is an empty name: ``"nam
 declares ``named`` and ``""``, and a line of one space declares ``""`` alone. A names line
 that ends with a space is read that way (as Storm reads it back); any other line is split on
 whitespace. ltlcert keeps the empty name as the reward model ``""`` and writes it back in
-Storm's layout. Indices (states, successors, integer action labels) must be below 2**63;
-larger ones are refused with the line (``DRNError``), never left to overflow.
+Storm's layout. Indices (states, successors, integer action labels, ``@nr_states``) must be
+below 2**63; larger ones are refused with the line (``DRNError``), never left to overflow, and
+so is a number token longer than 100 characters, or one that is not finite (a probability
+or reward of ``inf``, or a fraction too large for a float). A state's labels are read as
+Storm reads them: a word, or a ``"quoted label"`` that may contain spaces (one label).
+The file is at most :data:`ltlcert.inputs.MAX_TEXT_BYTES` bytes (checked before reading).
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ltlcert.errors import DRNError, ModelError
+from ltlcert.inputs import MAX_TEXT_BYTES, read_text
 from ltlcert.outputs import atomic_write_text
 from ltlcert.mdp.model import ROW_SUM_TOLERANCE, FiniteMDP
 
@@ -57,6 +62,14 @@ __all__ = ["read_drn", "write_drn", "drn_text", "check_drn_target"]
 _SUPPORTED = {"MDP", "DTMC"}
 _INT = re.compile(r"[0-9]+")        # str.isdigit also accepts "²", which int() refuses
 _INT_LIMIT = 2 ** 63                # indices are stored as int64
+#: Longest integer token read (2**63 has 19 digits): longer ones are refused before int(),
+#: whose cost grows with the digits (and which refuses more than 4,300 of them).
+_MAX_DIGITS = 30
+#: Longest number token read (a float has at most 17 significant digits; a fraction of two
+#: such integers is longer, but not 400 digits long).
+_MAX_NUMBER = 100
+#: A label: "quoted" (Storm's reader allows spaces inside) or a run of non-space characters.
+_LABEL_TOKEN = re.compile(r'"([^"]+)"|([^\s"]+)')
 
 
 def read_drn(source: str | os.PathLike) -> FiniteMDP:
@@ -72,15 +85,9 @@ def read_drn(source: str | os.PathLike) -> FiniteMDP:
     if isinstance(source, str) and "\n" in source:
         text, name = source, None
     else:
-        path = Path(source)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as err:
-            raise DRNError(f"cannot read the file: {err.strerror}", source=str(path)) from err
-        except UnicodeDecodeError as err:     # Storm writes ASCII; anything else is not DRN
-            raise DRNError(f"not a UTF-8 text file (byte {err.start}: {err.reason})",
-                           source=str(path)) from None
-        name = str(path)
+        name = str(Path(source))
+        # Storm writes ASCII; anything else is not DRN. The size is capped before reading.
+        text = read_text(source, MAX_TEXT_BYTES, lambda m: DRNError(m, source=name))
     return _Parser(name).parse(text)
 
 
@@ -95,10 +102,18 @@ class _Parser:
         return DRNError(message, line=line, source=self.source)
 
     def number(self, token: str, line: int) -> float:
+        """A finite float (probabilities and rewards); refused before conversion if longer
+        than :data:`_MAX_NUMBER` characters."""
+        if len(token) > _MAX_NUMBER:
+            raise self.error(f"number {token[:27]}... has {len(token)} characters; at most "
+                             f"{_MAX_NUMBER} are read", line)
         try:
-            return float(Fraction(token)) if "/" in token else float(token)
-        except (ValueError, ZeroDivisionError):
+            value = float(Fraction(token)) if "/" in token else float(token)
+        except (ValueError, ZeroDivisionError, OverflowError):
             raise self.error(f"expected a number, got {token!r}", line) from None
+        if not np.isfinite(value):
+            raise self.error(f"the number {token!r} is not finite", line)
+        return value
 
     def rewards(self, text: str, line: int) -> list[float]:
         values = [self.number(t.strip(), line) for t in text.split(",")]
@@ -160,6 +175,8 @@ class _Parser:
             value = self.header.get(key)
             if value is not None and not _INT.fullmatch(value):
                 raise self.error(f"@{key} must be a nonnegative integer, got {value!r}", line)
+            if value is not None:
+                self.header[key] = str(self.index(value, f"@{key}", line))
         if self.header.get("nr_states") is None:
             raise self.error("missing @nr_states", line)
 
@@ -215,6 +232,9 @@ class _Parser:
 
     def index(self, token: str, what: str, lineno: int, limit: int = _INT_LIMIT) -> int:
         """A nonnegative integer below ``limit`` (DRNError with the line otherwise)."""
+        if len(token) > _MAX_DIGITS:     # leading zeros count too: int() refuses 4,300 digits
+            raise self.error(f"{what} {token[:27]}... out of range 0..{limit - 1} "
+                             f"({len(token)} digits)", lineno)
         value = int(token)
         if value >= limit:
             raise self.error(f"{what} {token if len(token) <= 30 else token[:27] + '...'} out of "
@@ -225,7 +245,7 @@ class _Parser:
         tokens = rest.split(maxsplit=1)
         if not tokens or not _INT.fullmatch(tokens[0]):
             raise self.error("expected 'state <index> [rewards] labels'", lineno)
-        state = int(tokens[0])
+        state = self.index(tokens[0], "state", lineno)
         if state != expected:
             raise self.error(f"states must be listed in order: expected state {expected}, got "
                              f"{state}", lineno)
@@ -234,7 +254,21 @@ class _Parser:
             raise self.error("exit rates and observations (CTMC, MA, POMDP) are not supported",
                              lineno)
         reward, tail = self.bracket(tail, "state", lineno)
-        return state, reward, [t.strip('"') for t in tail.split()]
+        return state, reward, self.labels(tail, lineno)
+
+    def labels(self, tail: str, lineno: int) -> list[str]:
+        """The labels of a state line: as Storm reads them, a "quoted label" may contain
+        spaces (one label ``x y``, never two); an unmatched quote is refused."""
+        out, pos = [], 0
+        for m in _LABEL_TOKEN.finditer(tail):
+            if tail[pos:m.start()].strip():
+                break
+            out.append(m.group(1) if m.group(1) is not None else m.group(2))
+            pos = m.end()
+        if tail[pos:].strip():
+            raise self.error(f"malformed labels {tail[pos:][:40]!r}: a label is a word or a "
+                             f'"quoted" name', lineno)
+        return out
 
     def bracket(self, tail: str, where: str, lineno: int):
         """Leading ``[r1, r2, ...]`` reward values of a state or action line, and the rest."""
