@@ -23,7 +23,12 @@ from ltlcert.mdp.product import reachable_states
 from ltlcert.mdp.qualitative import maximal_end_components
 from ltlcert.mdp.solve import solve_linear
 
-__all__ = ["Optimum", "optimal_policy", "policy_values", "q_values", "satisfaction", "positive_satisfaction",
+#: Default ``max_error`` of :func:`optimal_policy`, relative to max(1, max|R|/(1 − γ)): with
+#: the default tie tolerance (1e-9 of that scale) the bound is about 1e-9/(1 − γ) of it, so
+#: this refuses discounts within about 1e-6 of 1.
+MAX_RELATIVE_ERROR = 1e-3
+
+__all__ = ["Optimum", "optimal_policy", "MAX_RELATIVE_ERROR", "policy_values", "q_values", "satisfaction", "positive_satisfaction",
            "positive_pmax", "accepting_states", "group_argmax"]
 
 
@@ -80,7 +85,8 @@ def q_values(mdp: FiniteMDP, values: np.ndarray, reward: np.ndarray, gamma) -> n
 
 def optimal_policy(mdp: FiniteMDP, reward: np.ndarray, gamma: float, *,
                    init_policy: np.ndarray | None = None, init_values: np.ndarray | None = None,
-                   tie_tol: float | None = None, max_iter: int = 500) -> Optimum:
+                   tie_tol: float | None = None, max_iter: int = 500,
+                   max_error: float | None = None) -> Optimum:
     """The discounted optimum by policy iteration (Howard), exact up to linear-solve rounding.
 
     ``gamma`` is a number in (0, 1) or a per-choice discount Γ (n_choices,) in (0, 1) (the
@@ -90,6 +96,11 @@ def optimal_policy(mdp: FiniteMDP, reward: np.ndarray, gamma: float, *,
     (default 1e-9 · max(1, max|R|/(1 − γ))), so PI terminates; the returned policy is then
     re-chosen by the tie rule (lowest index within tie_tol of the best), which keeps it
     optimal up to tie_tol/(1 − γ).
+
+    ``max_error`` (default :data:`MAX_RELATIVE_ERROR` · max(1, max|R|/(1 − γ))) is the
+    largest certified ``error_bound`` returned: above it, ModelError. Near γ = 1 the tie
+    tolerance over 1 − γ reaches the values' own scale (at 1 − γ = 1.7e-9 a policy 1.0 below
+    the greedy one came back with a bound of 5.9e8): that is no answer, so it is not returned.
     """
     if np.ndim(gamma) == 0 and not 0.0 < gamma < 1.0:
         raise ModelError(f"gamma must be in (0, 1), got {gamma}")
@@ -119,8 +130,13 @@ def optimal_policy(mdp: FiniteMDP, reward: np.ndarray, gamma: float, *,
         best = np.maximum.reduceat(q, mdp.row_groups[:-1])
     gap = _second_gap(mdp, q, pol)
     residual = float(np.abs(best - v).max(initial=0.0))
-    return Optimum(v, pol, q, gap <= tol, gap, residual / (1.0 - g_max) + tol / (1.0 - g_max),
-                   it)
+    bound = residual / (1.0 - g_max) + tol / (1.0 - g_max)
+    limit = MAX_RELATIVE_ERROR * scale if max_error is None else float(max_error)
+    if not bound <= limit:       # also NaN
+        raise ModelError(f"policy iteration's certified error bound {bound:.3g} exceeds "
+                         f"{limit:.3g} (max_error) at gamma = {g_max!r} (1 - gamma = "
+                         f"{1.0 - g_max:.3g}): float64 cannot certify the optimum here")
+    return Optimum(v, pol, q, gap <= tol, gap, bound, it)
 
 
 def _second_gap(mdp: FiniteMDP, q: np.ndarray, pol: np.ndarray) -> np.ndarray:

@@ -3,6 +3,9 @@
     ltlcert mdp pmax FILE.drn --ltl FORMULA [--json]
     ltlcert mdp discounted FILE.drn --reward NAME --gamma G [--method vi|pi|lp] [--tol T] [--json]
 
+``discounted`` exits 1 (values printed, ``"converged": false``) when the certified error
+bound exceeds --tol: near gamma = 1 float64 cannot certify every tolerance.
+
 With ``--json`` the output is one JSON object ``{"states": n, "values": [v_0, ..., v_{n-1}],
 "initial_state", "initial_value", "error_bound", "time_s", ...}`` with values in state order.
 """
@@ -11,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 
 import numpy as np
@@ -83,7 +87,12 @@ def _discounted(args) -> int:
 
     mdp, load_s = _load(args.file)
     result = solve_discounted(mdp, args.reward, args.gamma, method=args.method, tol=args.tol)
-    return _emit(args, mdp, result.values, {
+    _emit(args, mdp, result.values, {
         "reward": args.reward, "gamma": args.gamma, "method": result.method,
         "iterations": result.iterations, "error_bound": result.error_bound,
-        "time_s": result.time_s, "load_s": load_s})
+        "converged": result.converged, "time_s": result.time_s, "load_s": load_s})
+    if not result.converged:   # the values are printed, but not as an answer within --tol
+        print(f"ltlcert mdp: not converged: the certified error bound {result.error_bound:.3g} "
+              f"exceeds --tol {args.tol:g}", file=sys.stderr)
+        return 1
+    return 0

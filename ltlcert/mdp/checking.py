@@ -17,7 +17,7 @@ from ltlcert.mdp.model import FiniteMDP
 from ltlcert.mdp.product import ProductMDP, product
 from ltlcert.mdp.qualitative import accepting_end_components, attractor_policy, backward_reachable
 from ltlcert.mdp.reach import max_reachability
-from ltlcert.mdp.solve import SolveResult, check_gamma, check_policy, solve_linear
+from ltlcert.mdp.solve import SolveResult, check_gamma, check_policy, check_scale, solve_linear
 
 __all__ = ["PmaxResult", "pmax", "evaluate_policy", "as_ldba", "accepting_sinks"]
 
@@ -265,6 +265,7 @@ def evaluate_policy(mdp: FiniteMDP, policy, *, formula=None, reward=None,
             raise ModelError("evaluate_policy with reward= needs gamma= in (0, 1)")
         g = check_gamma(gamma)
         r = mdp.reward_vector(reward)[policy]
+        check_scale(r, g)
         p = mdp.transitions[policy]
         v = solve_linear(p, r, g)
         residual = float(np.abs(r + g * (p @ v) - v).max(initial=0.0))

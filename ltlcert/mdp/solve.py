@@ -13,7 +13,10 @@ shrinks much faster than its norm when the chains mix (the norm shrinks only lik
 ``error_bound`` also covers floating point (``_rounding_allowance``): the rounding of the
 computed B(v), and rows whose exact sums differ from 1 by a few ulps (checked against exact
 rational solutions in the tests). Near γ = 1 this floor, ~ ulp(v*)/(1 − γ), can exceed
-``tol``: the bound then says so rather than claim ``tol``.
+``tol``: the bound then says so rather than claim ``tol``, and ``converged`` is False
+(``ltlcert mdp discounted`` prints that and exits 1). Rewards so large that the values or
+their bounds could overflow (``max |r| / (1 − γ)² > MAX_SCALE``) are refused up front, and a
+result that is not finite is an error, never a return value.
 """
 
 from __future__ import annotations
@@ -32,10 +35,13 @@ from ltlcert.errors import ModelError
 from ltlcert.mdp.model import FiniteMDP
 
 __all__ = ["SolveResult", "solve_discounted", "bellman", "greedy", "policy_matrix",
-           "solve_linear", "check_gamma", "check_policy"]
+           "solve_linear", "check_gamma", "check_policy", "check_scale", "MAX_SCALE"]
 
 #: Below this many unknowns linear systems are solved directly (SuperLU), above iteratively.
 DIRECT_SOLVE_LIMIT = 5_000
+#: Largest ``max |r| / (1 − γ)²`` solved: the values are at most max |r| / (1 − γ), and the
+#: MacQueen bounds multiply differences of values by γ / (1 − γ); far below float's 1.8e308.
+MAX_SCALE = 1e280
 
 
 @dataclass(frozen=True)
@@ -45,7 +51,9 @@ class SolveResult:
     values : (n_states,) float — optimal (or evaluated) values per state;
     policy : (n_states,) int — chosen choice (row index) per state;
     error_bound : float — certified bound on ‖values − exact‖∞ (see the method's docstring);
-    iterations : int; method : str; time_s : float (wall time).
+    iterations : int; method : str; time_s : float (wall time);
+    converged : bool — whether ``error_bound`` ≤ the requested ``tol`` (False: the values
+    are only as good as ``error_bound`` says, which is more than was asked for).
     """
 
     values: np.ndarray
@@ -54,6 +62,7 @@ class SolveResult:
     iterations: int
     method: str
     time_s: float
+    converged: bool = True
 
 
 def check_gamma(gamma: float) -> float:
@@ -234,13 +243,31 @@ def solve_discounted(mdp: FiniteMDP, reward: str | np.ndarray, gamma: float, *,
     b = mdp.reward_vector(reward)
     if not (tol > 0 and np.isfinite(tol)):   # NaN fails every comparison: VI would never stop
         raise ModelError(f"tol must be a finite positive number, got {tol!r}")
+    check_scale(b, gamma)
     start = time.perf_counter()
     solvers = {"vi": _value_iteration, "pi": _policy_iteration, "lp": _linear_program}
     if method not in solvers:
         raise ModelError(f"unknown method {method!r}; choose one of {', '.join(solvers)}")
     x, iters = solvers[method](mdp, b, gamma, tol, max_iter)
     v, policy, bound = _certify(mdp.transitions, b, mdp.row_groups, mdp.choice_state, x, gamma)
-    return SolveResult(v, policy, bound, iters, method, time.perf_counter() - start)
+    if not (np.isfinite(v).all() and np.isfinite(bound)):
+        raise ModelError(f"the {method} solution is not finite (error bound {bound!r}): the "
+                         f"problem is too ill-conditioned for float64 at gamma={gamma!r}")
+    return SolveResult(v, policy, bound, iters, method, time.perf_counter() - start,
+                       converged=bool(bound <= tol))
+
+
+def check_scale(reward: np.ndarray, gamma: float) -> None:
+    """ModelError unless every reward is finite and max |r| / (1 − γ)² ≤ :data:`MAX_SCALE`
+    (the values and their certified bounds then stay far from float overflow)."""
+    r = np.asarray(reward, dtype=np.float64)
+    if not np.isfinite(r).all():
+        raise ModelError("a reward is not finite")
+    top = float(np.abs(r).max(initial=0.0))
+    if top / (1.0 - gamma) ** 2 > MAX_SCALE:
+        raise ModelError(f"rewards up to {top:.3g} with gamma={gamma!r} give values and bounds "
+                         f"near float overflow (max |r| / (1 - gamma)^2 > {MAX_SCALE:g}); "
+                         f"rescale the rewards")
 
 
 #: Value iteration gives up on ``tol`` after this many sweeps without a smaller half-width.
@@ -254,6 +281,8 @@ def _value_iteration(mdp, b, gamma, tol, max_iter):
     for k in range(1, max_iter + 1):
         v, _ = bellman(t, b, g, x, gamma)
         half = _macqueen(v, x, gamma)[1]
+        if not np.isfinite(half):      # every comparison below would be False: 1M sweeps
+            raise ModelError(f"value iteration diverged at iteration {k} (non-finite values)")
         if half <= tol:
             return x, k          # _certify recomputes B(x) and this bound
         best, since = (half, 0) if half < best else (best, since + 1)
@@ -306,7 +335,11 @@ def _linear_program(mdp, b, gamma, tol, max_iter):
     v = cp.Variable(n)
     problem = cp.Problem(cp.Minimize(cp.sum(v)), [a @ v >= b])
     with _stdout_to_stderr():     # HiGHS prints a banner on fd 1 (would corrupt --json output)
-        problem.solve(solver=cp.HIGHS, output_flag=False)
-    if problem.status != cp.OPTIMAL:
+        try:
+            problem.solve(solver=cp.HIGHS, output_flag=False)
+        except (ValueError, cp.error.SolverError) as e:    # e.g. "Cannot unpack invalid solution"
+            raise ModelError(f"the LP solver failed ({str(e).splitlines()[0] if str(e) else e!r})"
+                             ) from None
+    if problem.status != cp.OPTIMAL or v.value is None:
         raise ModelError(f"the LP solver ended with status {problem.status}")
     return np.asarray(v.value, dtype=np.float64), 1
