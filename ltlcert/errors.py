@@ -28,6 +28,10 @@ class LtlcertError(Exception):
     """Base class of every error ltlcert raises on bad input."""
 
 
+#: Characters of a formula shown on either side of a syntax error's position.
+_CONTEXT = 60
+
+
 class LTLSyntaxError(LtlcertError, ValueError):
     """An LTL formula does not parse.
 
@@ -39,8 +43,15 @@ class LTLSyntaxError(LtlcertError, ValueError):
         self.text = text
         self.position = position
         self.reason = message
-        shown = text.replace("\n", " ").replace("\t", " ")
-        super().__init__(f"{message} at position {position}\n  {shown}\n  {' ' * position}^")
+        # A window of the text around the position: a formula of a megabyte stays one line.
+        start = max(0, position - _CONTEXT)
+        shown = text[start:position + _CONTEXT].replace("\n", " ").replace("\t", " ")
+        if start:
+            shown, start = "..." + shown, start - 3
+        if position + _CONTEXT < len(text):
+            shown += "..."
+        super().__init__(f"{message} at position {position}\n  {shown}\n"
+                         f"  {' ' * (position - start)}^")
 
     def __reduce__(self):
         # Rebuilt from its fields, not from the formatted message: an error raised in a

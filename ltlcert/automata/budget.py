@@ -32,9 +32,10 @@ formula in the test suite and the benchmark need far less (the largest, the six-
 MAX_SECONDS = 8.0
 """Default wall-clock backstop: steps differ in cost (a tableau alternative over large
 obligation sets costs more than a table entry), so the clock is also read every
-:data:`CLOCK_EVERY` steps. Unlike the step count it depends on the machine, which is why it
-is the backstop and not the budget; 8 s leaves room for the post-processing that follows
-the last step within a 10 s bound."""
+:data:`CLOCK_EVERY` steps, and after parsing and simplifying. Unlike the step count it
+depends on the machine and its load (a formula near the limit can pass in one run and be
+refused in another), which is why it is the backstop and not the budget; 8 s leaves room for
+the post-processing that follows the last step within a 10 s bound."""
 
 CLOCK_EVERY = 4_000
 """Steps between two reads of the clock (a few ms)."""
@@ -74,10 +75,17 @@ class Work:
                 f"visited); raise --max-work or simplify the formula")
         if self.deadline is not None and self.used >= self.check_at:
             self.check_at = self.used + CLOCK_EVERY
-            if time.monotonic() > self.deadline:
-                raise TranslationLimitError(
-                    f"{what} took more than max_seconds={self.seconds:g} (after "
-                    f"{self.used} steps); raise --max-seconds or simplify the formula")
+            self.check_clock(what)
+
+    def check_clock(self, what: str = "the translation") -> None:
+        """Raise if ``max_seconds`` have passed (and on the parent's clock), whatever the
+        step count: for phases whose cost is not counted in steps."""
+        if self.parent is not None:
+            self.parent.check_clock(what)
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise TranslationLimitError(
+                f"{what} took more than max_seconds={self.seconds:g} (after "
+                f"{self.used} steps); raise --max-seconds or simplify the formula")
 
 
 _CURRENT: ContextVar[Work | None] = ContextVar("ltlcert_translation_work", default=None)

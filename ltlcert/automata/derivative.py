@@ -76,6 +76,7 @@ def canonical(f: Formula) -> Formula:
     """Order the operands of every ``&``/``|`` by :func:`skey` (so ``F(a&b)`` is ``F(b&a)``)."""
     done: dict[Formula, Formula] = {}
     for g in postorder(f):
+        budget.charge(g.depth, "ordering the formula's operands")   # its cost is ~ size × depth
         if not g.children:
             done[g] = g
             continue

@@ -60,6 +60,7 @@ MAX_DEPTH = 250
 """Deeper formulas (after simplification) are refused rather than risking a RecursionError."""
 
 
+
 class _Ctx:
     def __init__(self, aps: tuple[str, ...], budget: int, work: Work,
                  af: AfContext | None = None):
@@ -287,7 +288,8 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
         :mod:`ltlcert.automata.budget`): what keeps its time and memory bounded when states
         are few but have many letters or alternatives.
     max_seconds : float or None
-        Wall-clock backstop (None: none), read every few thousand steps.
+        Wall-clock backstop (None: none), read every few thousand steps and after parsing
+        and simplifying.
 
     Returns
     -------
@@ -302,8 +304,9 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
         If ``formula`` is a string that does not parse.
     TranslationLimitError
         If an intermediate automaton would exceed ``max_states``, the translation would take
-        more than ``max_work`` steps or ``max_seconds``, the formula has more than
-        :data:`MAX_APS` propositions, or it is nested deeper than :data:`MAX_DEPTH`.
+        more than ``max_work`` steps or ``max_seconds`` (parsing and simplification
+        included), the formula has more than :data:`MAX_APS` propositions, or it is nested
+        deeper than :data:`MAX_DEPTH` after simplification.
 
     Example
     -------
@@ -311,21 +314,40 @@ def translate(formula: Formula | str, *, max_states: int = 10_000,
     >>> aut.n_states, aut.is_deterministic
     (3, True)
     """
+    if max_states < 1:
+        raise TranslationLimitError(f"max_states must be positive, got {max_states}")
+    work = Work(max_work, seconds=max_seconds)   # the budget covers parsing and simplifying
+    with current(work):
+        g, aps = _prepare(formula, work)
+        ctx = _Ctx(aps, max_states, work)
+        return to_ldba(_ldba(g, ctx), aps)
+
+
+def _prepare(formula: Formula | str, work: Work) -> tuple[Formula, tuple[str, ...]]:
+    """The simplified formula to translate and its propositions, paid from ``work``: one
+    step per character parsed (paid before parsing) and per distinct node simplified (both
+    linear); the depth is bounded before :func:`canonical`, whose cost grows with size ×
+    depth and is paid as such (a formula 5,000 deep took 40 s there before it was refused)."""
     from ltlcert.ltl import nnf, parse, simplify
 
-    f = parse(formula) if isinstance(formula, str) else formula
+    if isinstance(formula, str):
+        work.charge(len(formula), "parsing the formula")
+        f = parse(formula)
+        work.check_clock("parsing the formula")
+    else:
+        f = formula
     aps = tuple(sorted(f.aps))
     if len(aps) > MAX_APS:
         raise TranslationLimitError(
             f"the formula has {len(aps)} atomic propositions; at most {MAX_APS} are supported "
             f"(the letter tables have 2**k columns)")
-    if max_states < 1:
-        raise TranslationLimitError(f"max_states must be positive, got {max_states}")
-    g = canonical(simplify(nnf(simplify(f))))
-    if g.depth > MAX_DEPTH:
+    from ltlcert.ltl import postorder
+
+    work.charge(sum(1 for _ in postorder(f)), "simplifying the formula")   # distinct nodes
+    g = simplify(nnf(simplify(f)))
+    work.check_clock("simplifying the formula")
+    if g.depth > MAX_DEPTH:     # before canonical, which keeps the depth
         raise TranslationLimitError(
             f"the formula is nested {g.depth} deep after simplification; at most {MAX_DEPTH} "
             f"levels are supported")
-    ctx = _Ctx(aps, max_states, Work(max_work, seconds=max_seconds))
-    with current(ctx.work):
-        return to_ldba(_ldba(g, ctx), aps)
+    return canonical(g), aps

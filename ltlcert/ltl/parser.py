@@ -33,7 +33,11 @@ from ltlcert.ltl.syntax import (
     Release, StrongRelease, Until, WeakUntil, Xor,
 )
 
-__all__ = ["parse", "BINARY_PRECEDENCE", "RIGHT_ASSOCIATIVE"]
+__all__ = ["parse", "BINARY_PRECEDENCE", "RIGHT_ASSOCIATIVE", "MAX_FORMULA_LENGTH"]
+
+#: Longest formula text parsed (checked before the first token): 100,000 characters parse in
+#: about half a second; the largest formula of the tests and benchmarks has a few hundred.
+MAX_FORMULA_LENGTH = 100_000
 
 #: Binding strength of each binary connective (higher binds tighter); unary operators bind
 #: tighter than all of them.
@@ -175,7 +179,8 @@ def parse(text: str) -> Formula:
     Raises
     ------
     LTLSyntaxError
-        With the 0-based character ``position`` of the problem and a caret under it.
+        With the 0-based character ``position`` of the problem and a caret under it; also
+        for a text longer than :data:`MAX_FORMULA_LENGTH` (before any parsing).
 
     Example
     -------
@@ -184,6 +189,9 @@ def parse(text: str) -> Formula:
     """
     if not isinstance(text, str):
         raise TypeError(f"parse() takes a str, got {type(text).__name__}")
+    if len(text) > MAX_FORMULA_LENGTH:
+        raise LTLSyntaxError(f"the formula has {len(text)} characters; at most "
+                             f"{MAX_FORMULA_LENGTH} are parsed", text, MAX_FORMULA_LENGTH)
     out: list[Formula] = []
     ops: list[_Token] = []  # pending "un", "bin" and "lp" tokens
 
