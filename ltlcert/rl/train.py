@@ -17,7 +17,9 @@ initial networks; use seeds that are K apart for unrelated batched runs.
 The run directory holds
 
 * ``config.json``: the full experiment config, every DDPG value actually used, method, steps,
-  seed, S, versions (python, numpy, torch, ltlcert) and the git commit;
+  seed, S, versions (python, numpy, torch, ltlcert) and the git commit the run started at,
+  and ``segments``: each stretch of training (commit, CPU, steps from–to, wall seconds) with
+  their ``totals`` — a resumed run keeps its earlier segments;
 * ``checkpoint.pt``: networks, Adam moments, replay buffer, every RNG state, the envs' states
   and the loop counters — written atomically every ``ddpg.checkpoint_every`` steps, on
   Ctrl-C (between two steps) and at the end; loaded with ``torch.load(weights_only=True)``;
@@ -59,6 +61,7 @@ import io
 import json
 import os
 import signal
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -181,6 +184,10 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
         raise ConfigError(f"steps and seeds must be ≥ 1, got steps={steps}, seeds={n_seeds}")
     check_seed_range(seed, n_seeds, "seed")
     dcfg = DDPGConfig.from_dict(cfg.ddpg)
+    cpus = os.cpu_count() or 1
+    if dcfg.threads > cpus:   # a million threads exhausted the machine's limit: exit 139
+        raise ConfigError(f"ddpg.threads = {dcfg.threads} exceeds this machine's {cpus} CPUs; "
+                          f"use at most {cpus}")
     task = build_task(cfg)
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
                      seed=seed, distance_from=cfg.reward.distance_from,
@@ -252,11 +259,12 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
             loop = _load(state, agent, buffer, env, rng, gen, noise)
         elif not resume:
             _discard_old_run(run_dir)
-        atomic_write_text(run_dir / "config.json",
-                          json.dumps(with_schema("run_config", {**meta, **run_metadata()}),
-                                     indent=2) + "\n")
+        segments = _Segments(run_dir, meta, loop.t)
+        segments.write(loop.t)
 
-        save = lambda: _save(ckpt, run_dir, agent, buffer, env, rng, gen, noise, loop)  # noqa
+        def save() -> None:
+            _save(ckpt, run_dir, agent, buffer, env, rng, gen, noise, loop)
+            segments.write(loop.t)       # after the checkpoint: it never claims more steps
         bar = _progress(progress, steps, loop.t)
         try:
             with _DeferredInterrupt() as stop:
@@ -440,6 +448,68 @@ def _load(state: dict[str, Any], agent, buffer, env, rng, gen, noise) -> _Loop:
                  lp["noise_rms"].numpy().copy())
 
 
+class _Segments:
+    """The provenance of a run made in several segments (a kill and a resume, a larger
+    ``--steps``): ``config.json`` keeps the metadata of the segment the run started with at
+    its top level (commit, CPU, versions: "the commit it started at"), and lists every
+    segment in ``segments`` — commit, dirty flag, CPU, steps from–to, wall seconds, start
+    time — with their sums in ``totals``. A resume keeps the older segments; a fresh start
+    (``resume=False``, or no checkpoint) begins a new list. Neither key takes part in the
+    resume check (:data:`RESUME_IGNORES`)."""
+
+    def __init__(self, run_dir: Path, meta: dict[str, Any], start: int):
+        self.path, self.meta = run_dir / "config.json", meta
+        here = run_metadata()
+        self.top, self.done = here, []
+        if start > 0:             # resuming: the run started earlier, keep what it recorded
+            self.top, self.done = _earlier_segments(self.path, start, here)
+        self.current = {"git_commit": here["git_commit"], "git_dirty": here["git_dirty"],
+                        "cpu": here["cpu"], "steps_from": start, "steps_to": start,
+                        "wall_s": 0.0, "started": _now()}
+        self.t0 = time.perf_counter()
+
+    def write(self, t: int) -> None:
+        self.current.update(steps_to=t, wall_s=round(time.perf_counter() - self.t0, 2))
+        seg = [*self.done, self.current]
+        totals = {"segments": len(seg), "steps": sum(s["steps_to"] - s["steps_from"]
+                                                     for s in seg),
+                  "wall_s": round(sum(s["wall_s"] or 0.0 for s in seg), 2)}
+        data = with_schema("run_config", {**self.meta, **self.top, "segments": seg,
+                                          "totals": totals})
+        atomic_write_text(self.path, json.dumps(data, indent=2) + "\n")
+
+
+#: The run_metadata keys kept at the top level of config.json (the run's first segment).
+_TOP_KEYS = ("versions", "git_commit", "git_dirty", "platform", "cpu")
+
+
+def _earlier_segments(path: Path, start: int, here: dict[str, Any]
+                      ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """(top-level metadata, segments) of a run being resumed at step ``start``, from its
+    config.json. A config.json of an older version (no segments) becomes one segment of
+    unknown wall time; a last segment that a kill left short of the checkpoint is extended
+    to it (the checkpoint proves those steps)."""
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return here, []
+    top = {k: old[k] for k in _TOP_KEYS if k in old} or here
+    segs = old.get("segments")
+    if not isinstance(segs, list) or not all(isinstance(x, dict) for x in segs):
+        segs = [{"git_commit": old.get("git_commit"), "git_dirty": old.get("git_dirty"),
+                 "cpu": old.get("cpu"), "steps_from": 0, "steps_to": start, "wall_s": None,
+                 "started": None}]
+    if segs and isinstance(segs[-1].get("steps_to"), int) and segs[-1]["steps_to"] < start:
+        segs[-1] = {**segs[-1], "steps_to": start}
+    return top, segs
+
+
+def _now() -> str:
+    from datetime import datetime, timezone
+
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
 def _discard_old_run(run_dir: Path) -> None:
     """Starting over: the old checkpoint and curves must go before config.json is rewritten,
     or a later plain (resuming) run would continue the old checkpoint under the new config."""
@@ -452,9 +522,10 @@ def _discard_old_run(run_dir: Path) -> None:
 #: extends a run exactly; the others say how often to checkpoint, how many torch threads
 #: to use (a speed setting: torch promises no bitwise equality across thread counts, so a
 #: run resumed with another count is reproducible from its segments, not from the config
-#: alone) and how the config is labelled.
+#: alone) and how the config is labelled; ``segments`` and ``totals`` are the provenance of
+#: the run's segments (:class:`_Segments`), which a resume extends.
 #: Every other key — also the evaluation settings that progress.csv depends on — must agree.
-RESUME_IGNORES = (("steps",), ("experiment", "training", "steps"),
+RESUME_IGNORES = (("steps",), ("experiment", "training", "steps"), ("segments",), ("totals",),
                   ("ddpg", "checkpoint_every"), ("ddpg", "threads"),
                   ("experiment", "ddpg", "checkpoint_every"), ("experiment", "ddpg", "threads"),
                   ("experiment", "name"), ("experiment", "description"))

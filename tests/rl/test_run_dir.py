@@ -14,9 +14,10 @@ import torch
 
 from ltlcert.cli import main
 from ltlcert.config import config_from_dict
-from ltlcert.errors import DirectoryLockedError, TrainingError
+from ltlcert.errors import ConfigError, DirectoryLockedError, TrainingError
 from ltlcert.outputs import LOCK_NAME, atomic_write_text, locked_dir, remove_temp_files
-from ltlcert.rl.train import train
+from ltlcert.rl import train as T
+from ltlcert.rl.train import RESUME_IGNORES, train
 
 ROOT = Path(__file__).resolve().parents[2]
 STEPS = 60
@@ -49,13 +50,18 @@ def _equal(a, b) -> bool:
     return a == b
 
 
+def _numbers_of(config: Path) -> dict:
+    """config.json less the provenance of the segments (wall times, how many segments)."""
+    return {k: v for k, v in json.loads(config.read_text()).items()
+            if k not in ("segments", "totals")}
+
+
 def _assert_same_run(ref: Path, d: Path) -> None:
     for name in TABLES:
         assert (d / name).read_text() == (ref / name).read_text(), name
     assert _equal(torch.load(ref / "checkpoint.pt", weights_only=True),
                   torch.load(d / "checkpoint.pt", weights_only=True))
-    assert json.loads((d / "config.json").read_text()) == \
-        json.loads((ref / "config.json").read_text())
+    assert _numbers_of(d / "config.json") == _numbers_of(ref / "config.json")
     assert not [p.name for p in d.iterdir() if ".tmp" in p.name]
 
 
@@ -278,3 +284,58 @@ def test_reproduce_locks_its_work_directory(tmp_path, capsys):
         holder.kill()
         holder.wait()
     atomic_write_text(work / "x.txt", "")            # (the directory is usable again)
+
+
+# -- issue 29, items 5 and 14: the thread cap, and the provenance of a run's segments --------
+def test_threads_beyond_the_cpu_count_are_refused_before_the_run_starts(tmp_path, capsys):
+    out = tmp_path / "run"
+    with pytest.raises(ConfigError, match=r"ddpg\.threads = 1000000 exceeds this machine's"):
+        train(_cfg(threads=1_000_000), "uniform", 30, 0, out)    # exit 139 before the fix
+    assert not out.exists()
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('name = "prov"\n[task]\nformula = "F a"\n[workspace]\nbounds = [-5, 5, -5, 5]'
+                   '\n[workspace.regions]\na = [-1, 1, -1, 1]\n')
+    assert main(["train", str(cfg), "--steps", "10", "--out", str(tmp_path / "r2"),
+                 "--set", f"ddpg.threads={10 * (os.cpu_count() or 1)}"]) == 2
+    assert "ddpg.threads" in capsys.readouterr().err
+
+
+def test_a_resumed_run_records_every_segment(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    monkeypatch.setattr(T, "run_metadata", lambda: {
+        "versions": {"ltlcert": "x"}, "git_commit": "aaaa", "git_dirty": False,
+        "platform": "p", "cpu": "CPU A"})
+    train(_cfg(), "uniform", 40, 0, out)
+    first = json.loads((out / "config.json").read_text())
+    assert [(s["git_commit"], s["steps_from"], s["steps_to"]) for s in first["segments"]] == \
+        [("aaaa", 0, 40)]
+    monkeypatch.setattr(T, "run_metadata", lambda: {
+        "versions": {"ltlcert": "y"}, "git_commit": "bbbb", "git_dirty": True,
+        "platform": "p", "cpu": "CPU B"})
+    train(_cfg(checkpoint_every=10), "uniform", 70, 0, out)     # a larger budget: resumes
+    meta = json.loads((out / "config.json").read_text())
+    # Before the fix the resume rewrote config.json with commit bbbb and CPU B only.
+    assert meta["git_commit"] == "aaaa" and meta["cpu"] == "CPU A"        # where it started
+    assert [(s["git_commit"], s["cpu"], s["steps_from"], s["steps_to"])
+            for s in meta["segments"]] == [("aaaa", "CPU A", 0, 40), ("bbbb", "CPU B", 40, 70)]
+    assert meta["segments"][0] == first["segments"][0]                    # kept as it was
+    assert meta["totals"]["segments"] == 2 and meta["totals"]["steps"] == 70
+    assert meta["totals"]["wall_s"] == pytest.approx(sum(s["wall_s"] for s in meta["segments"]),
+                                                     abs=0.02)
+    assert ("segments",) in RESUME_IGNORES and ("totals",) in RESUME_IGNORES
+
+
+def test_a_run_from_before_segments_resumes_with_its_start_as_a_segment(tmp_path):
+    out = tmp_path / "run"
+    train(_cfg(), "uniform", 40, 0, out)
+    old = json.loads((out / "config.json").read_text())
+    for key in ("segments", "totals"):
+        del old[key]
+    old["git_commit"] = "0ld"
+    (out / "config.json").write_text(json.dumps(old))
+    train(_cfg(), "uniform", 60, 0, out)
+    meta = json.loads((out / "config.json").read_text())
+    assert meta["git_commit"] == "0ld"
+    assert [(s["git_commit"], s["steps_from"], s["steps_to"], s["wall_s"] is None)
+            for s in meta["segments"]][0] == ("0ld", 0, 40, True)
+    assert meta["segments"][1]["steps_from"] == 40 and meta["totals"]["steps"] == 60
