@@ -204,18 +204,69 @@ def remove_temp_files(directory: str | os.PathLike, recursive: bool = False) -> 
 
 
 def _git(*args: str) -> str | None:
+    # No timeout: a 5 s one expired under load and recorded git_commit null in a
+    # reproduction's summary.json. git status on this tree takes well under a second idle.
     try:
-        out = subprocess.run(["git", *args], capture_output=True, text=True, timeout=5,
+        out = subprocess.run(["git", *args], capture_output=True, text=True,
                              cwd=Path(__file__).resolve().parent)
     except (OSError, subprocess.SubprocessError):
         return None
     return out.stdout if out.returncode == 0 else None
 
 
+_SHA = re.compile(r"[0-9a-f]{40}")
+
+
 def git_commit() -> str | None:
-    """HEAD of the checkout ltlcert is imported from (None outside a git checkout)."""
+    """HEAD of the checkout ltlcert is imported from (None outside a git checkout): read
+    from the repository's files (HEAD, the ref it names, packed-refs; worktrees too), which
+    no load can time out; ``git rev-parse HEAD`` only where they do not say."""
+    with contextlib.suppress(OSError, UnicodeDecodeError):
+        head = _head_from_files()
+        if head is not None:
+            return head
     out = _git("rev-parse", "HEAD")
     return out.strip() or None if out is not None else None
+
+
+def _git_dir() -> Path | None:
+    """The git directory of the checkout holding this package (a ``.git`` directory, or the
+    ``gitdir:`` a worktree's ``.git`` file names), or None."""
+    for d in Path(__file__).resolve().parents:
+        dot = d / ".git"
+        if dot.is_dir():
+            return dot
+        if dot.is_file():
+            text = dot.read_text().strip()
+            if text.startswith("gitdir:"):
+                return (d / text[len("gitdir:"):].strip()).resolve()
+            return None
+    return None
+
+
+def _head_from_files() -> str | None:
+    gitdir = _git_dir()
+    if gitdir is None:
+        return None
+    head = (gitdir / "HEAD").read_text().strip()
+    if _SHA.fullmatch(head):                      # a detached HEAD
+        return head
+    if not head.startswith("ref: "):
+        return None
+    ref = head[len("ref: "):].strip()
+    common = gitdir
+    if (gitdir / "commondir").is_file():          # a worktree: its refs live in the main repo
+        common = (gitdir / (gitdir / "commondir").read_text().strip()).resolve()
+    for base in (gitdir, common):
+        if (base / ref).is_file():
+            sha = (base / ref).read_text().strip()
+            return sha if _SHA.fullmatch(sha) else None
+    if (common / "packed-refs").is_file():
+        for line in (common / "packed-refs").read_text().splitlines():
+            sha, _, name = line.partition(" ")
+            if name == ref and _SHA.fullmatch(sha):
+                return sha
+    return None
 
 
 def run_metadata() -> dict[str, Any]:

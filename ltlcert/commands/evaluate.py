@@ -66,6 +66,11 @@ def _run(args) -> int:
     # path that is no directory gets load_agent's error, not a new directory with a lock; a
     # committed policy (no checkpoint) is never written into.
     run_dir = Path(args.run_dir)
+    if args.out and not Path(args.out).resolve().parent.is_dir():   # before the evaluation
+        from ltlcert.errors import ConfigError
+
+        raise ConfigError(f"--out {args.out}: the directory {Path(args.out).parent} does not "
+                          f"exist")
     if args.no_write or args.out or not (run_dir / "checkpoint.pt").is_file():
         return _evaluate(args)
     with locked_dir(run_dir, "run directory",
@@ -106,7 +111,11 @@ def _evaluate(args) -> int:
         run_dir / "evaluation.json" if (run_dir / "checkpoint.pt").is_file()
         and not args.no_write else None)
     if target is not None:
-        atomic_write_text(target, json.dumps(out, indent=2) + "\n")
+        try:
+            atomic_write_text(target, json.dumps(out, indent=2) + "\n")
+        except OSError as e:       # a read-only or missing directory: one line, exit 2
+            raise ConfigError(f"{'--out ' if args.out else ''}{target}: cannot write the "
+                              f"evaluation ({e.strerror or e})") from e
     if args.json:
         print(json.dumps(out))
         return 0
