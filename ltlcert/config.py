@@ -536,7 +536,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     key, value = (s.strip() for s in text.split("=", 1))
     try:
         return key, tomllib.loads(f"v = {value}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):    # a deep [[[…]]] is no TOML value
         return key, value
 
 
@@ -568,21 +568,21 @@ def shipped_config(p: Path) -> Path:
 
 def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None
                 ) -> ExperimentConfig:
-    """Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values.
+"""Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values.
 
     ``path`` may name a shipped config: ``example1``, ``example1.toml`` or
     ``experiments/example1.toml`` that is not a file here is looked up where ``ltlcert
     reproduce`` finds its configs (``./experiments``, the checkout, the installed package)."""
+    from ltlcert.inputs import MAX_CONFIG_BYTES, check_depth, read_text
+
     p = shipped_config(Path(path))
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ConfigError(f"cannot read config {str(p)!r}: {e.strerror}") from e
-    except UnicodeDecodeError as e:    # TOML and JSON files are UTF-8 by definition
-        raise ConfigError(f"{p}: not UTF-8 text (byte {e.start}: {e.reason})") from None
+    # TOML and JSON files are UTF-8 by definition; size and nesting are capped before parsing
+    fail = lambda m: ConfigError(f"{p}: {m}")  # noqa: E731
+    text = read_text(p, MAX_CONFIG_BYTES, fail, "config")
+    check_depth(text, fail)
     try:
         data = json.loads(text) if p.suffix == ".json" else tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as e:
         raise ConfigError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'TOML'}: {e}"
                           ) from e
     _check_table(data, "the config (its top level)", str(p))   # overrides index into it
