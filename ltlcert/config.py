@@ -568,7 +568,7 @@ def shipped_config(p: Path) -> Path:
 
 def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | None = None
                 ) -> ExperimentConfig:
-"""Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values.
+    """Read a TOML (or JSON) experiment config; ``overrides`` maps dotted keys to values.
 
     ``path`` may name a shipped config: ``example1``, ``example1.toml`` or
     ``experiments/example1.toml`` that is not a file here is looked up where ``ltlcert

@@ -264,7 +264,7 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
             loop = _load(state, agent, buffer, env, rng, gen, noise)
         elif not resume:
             _discard_old_run(run_dir)
-if loop.t == 0 and guided is not None and cfg.guidance.bc_steps:
+        if loop.t == 0 and guided is not None and cfg.guidance.bc_steps:
             guided.warm_start(agent, cfg.guidance.bc_steps, dcfg.batch_size, seed)
         segments = _Segments(run_dir, meta, loop.t)
         segments.write(loop.t)
