@@ -25,7 +25,8 @@ from gymnasium.vector.utils import batch_space
 
 from ltlcert._gym_plugin import ENV_ID, register_envs
 from ltlcert.envs.car import DT, as_action_array
-from ltlcert.envs.product_env import Q_INIT_STRATEGIES, ProductEnv, _numbers
+from ltlcert.envs.product_env import (Q_INIT_STRATEGIES, ProductEnv, _numbers,
+                                      check_episode_rule)
 from ltlcert.envs.task import Task, make_task
 from ltlcert.envs.workspace import Workspace
 from ltlcert.errors import EnvError
@@ -72,6 +73,8 @@ def env_settings(task: Task | None, config: Any, **given: Any) -> tuple[Task, di
     if unknown:
         raise EnvError(f"unknown env argument(s) {sorted(unknown)}")
     settings = {k: base[k] if given.get(k) is None else given[k] for k in base}
+    if config is not None and settings["end_on_acceptance"]:
+        check_episode_rule(task)     # as ltlcert train: a config's env trains like it
     if config is not None and cfg.guidance.shaping:
         # the training env's guidance shaping ([guidance] shaping: the exact values of the
         # grid abstraction), solved for the config's discount (ltlcert.rl.guidance)

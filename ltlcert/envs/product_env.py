@@ -218,8 +218,6 @@ class ProductEnv:
         self.distance_from, self.auto_reset = distance_from, bool(auto_reset)
         self.end_on_acceptance = bool(end_on_acceptance)
         self.on_regress = on_regress
-        if self.end_on_acceptance:
-            check_episode_rule(task)
         self.guidance = guidance
         self._compile(task)
         self.obs_dim = 4 + self.n_q + self.m

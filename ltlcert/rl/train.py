@@ -177,7 +177,7 @@ class _Loop:
 
 
 def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
-    from ltlcert.envs.product_env import ProductEnv
+    from ltlcert.envs.product_env import ProductEnv, check_episode_rule
 
     if method not in METHODS:
         raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
@@ -190,6 +190,8 @@ def _setup(cfg, method: str, steps: int, seed: int, n_seeds: int):
         raise ConfigError(f"ddpg.threads = {dcfg.threads} exceeds this machine's {cpus} CPUs; "
                           f"use at most {cpus}")
     task = build_task(cfg)
+    if cfg.episode.end_on_acceptance:     # a recurrence task may not end on its first round
+        check_episode_rule(task)
     guided = Guided.of(cfg, dcfg.gamma) if cfg.guidance.active else None
     env = ProductEnv(task, n_seeds, q_init=method, max_steps=cfg.episode.steps_for(method),
                      seed=seed, distance_from=cfg.reward.distance_from,

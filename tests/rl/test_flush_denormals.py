@@ -40,7 +40,18 @@ def _agent_with_denormal_critic(flush: bool) -> DDPG:
     return agent
 
 
-def test_flushed_update_leaves_no_denormal_and_restores_ieee_arithmetic():
+@pytest.fixture
+def one_thread():
+    """The flush mode is per CPU thread (``ddpg.flush_denormals`` needs ``threads = 1``, which
+    the trainer sets): an update that torch splits over a second intra-op thread would leave
+    that thread's denormals, as it did on a loaded 2-core machine."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def test_flushed_update_leaves_no_denormal_and_restores_ieee_arithmetic(one_thread):
     for flush in (False, True):
         agent = _agent_with_denormal_critic(flush)
         assert _denormals(agent._critics.params) > 0
@@ -98,7 +109,7 @@ def test_config_round_trip_and_validation():
 
 
 def test_flushed_run_is_reproducible_and_resumes_bit_for_bit(tmp_path):
-    cfg = _cfg("F G a", flush_denormals=True, epsilon_explore=0.2)
+    cfg = _cfg("F G a", False, flush_denormals=True, epsilon_explore=0.2)
     full = train(cfg, "uniform", 330, 0, tmp_path / "full")
     again = train(cfg, "uniform", 330, 0, tmp_path / "again")
     assert torch.equal(_params(full.agent), _params(again.agent))
@@ -118,4 +129,4 @@ def test_flushed_run_is_reproducible_and_resumes_bit_for_bit(tmp_path):
     assert _ieee()
     # The flag is part of the run: resuming it without the flag is refused.
     with pytest.raises(Exception, match="flush_denormals"):
-        train(_cfg("F G a", epsilon_explore=0.2), "uniform", 400, 0, tmp_path / "full")
+        train(_cfg("F G a", False, epsilon_explore=0.2), "uniform", 400, 0, tmp_path / "full")

@@ -19,12 +19,13 @@ SMALL = {"hidden": [16, 16], "learning_starts": 50, "batch_size": 16, "buffer_si
          "checkpoint_every": 100}
 
 
-def _cfg(formula="F(a & F b)", **ddpg):
+def _cfg(formula="F(a & F b)", end_on_acceptance=True, **ddpg):
     return config_from_dict({
         "name": "tiny", "task": {"formula": formula},
         "workspace": {"bounds": [-5, 5, -5, 5],
                       "regions": {"a": [-3.5, -2, -3.5, -2], "b": [2, 3.5, 2, 3.5]}},
-        "episode": {"max_steps": 40}, "ddpg": {**SMALL, **ddpg}})
+        "episode": {"max_steps": 40, "end_on_acceptance": end_on_acceptance},
+        "ddpg": {**SMALL, **ddpg}})
 
 
 def _params(agent):
@@ -49,7 +50,7 @@ def test_same_seed_gives_identical_weights(tmp_path):
 
 @pytest.mark.parametrize("formula", ["F G a"])   # ε-edges and a trap: every code path
 def test_interrupted_and_resumed_run_equals_uninterrupted(tmp_path, formula, monkeypatch):
-    cfg = _cfg(formula, epsilon_explore=0.2)
+    cfg = _cfg(formula, False, epsilon_explore=0.2)   # not co-safety: no end on acceptance
     jumps = []
     real = train_mod.choose_epsilon_jumps
 
@@ -278,7 +279,7 @@ def test_on_regress_goes_from_the_config_to_the_training_env(mode, ends, pays_r_
     from ltlcert.config import load_config
 
     cfg = load_config("experiments/example3_case1.toml", {"episode.on_regress": mode})
-    _, task, env, _, _ = train_mod._setup(cfg, "fixed", 10, 0, 1)
+    _, task, env, _, _, _ = train_mod._setup(cfg, "fixed", 10, 0, 1)
     env.reset(states=[[-3.5, 1.5, 0.0]], q=task.ldba.initial)            # in b
     _, r, _, _, info = env.step(np.zeros((1, 2)))
     assert r[0] == cfg.reward.r_g and not info["regress"][0]
