@@ -41,14 +41,15 @@ def test_written_files_have_the_mode_open_would_give(tmp_path):
 
 
 _SCALARS = (st.none() | st.booleans() | st.integers() | st.text(max_size=8)
-            | st.floats(allow_nan=False))
+            | st.floats(allow_nan=False, allow_infinity=False))
 _JSON = st.recursive(_SCALARS, lambda inner: st.lists(inner, max_size=4)
                      | st.dictionaries(st.text(max_size=6), inner, max_size=4), max_leaves=20)
 
 
 @given(_JSON)
 def test_dumps_record_reads_back_as_json_dumps_does(data):
-    """The record layout is only a layout: json.loads gives what json.dumps would give, in
+    """The record layout is only a layout (for finite numbers; NaN and ±inf are null, tested
+    below): json.loads gives what json.dumps would give, in
     the order of sort_keys, and it puts every list of scalars on one line."""
     text = dumps_record(data)
     assert json.dumps(json.loads(text)) == json.dumps(data, sort_keys=True)
@@ -63,7 +64,18 @@ def test_dumps_record_reads_back_as_json_dumps_does(data):
 
 def test_dumps_record_keeps_per_state_lists_on_one_line():
     text = dumps_record({"eval": {"success": [1, 0, 1], "q": [float("nan")]}, "n": 3})
-    assert text == '{\n "eval": {\n  "q": [NaN],\n  "success": [1, 0, 1]\n },\n "n": 3\n}'
+    assert text == '{\n "eval": {\n  "q": [null],\n  "success": [1, 0, 1]\n },\n "n": 3\n}'
+
+
+def test_no_json_written_holds_nan_or_infinity(tmp_path):
+    """NaN and ±inf are not JSON: every writer of ltlcert.outputs writes them as null."""
+    from ltlcert.outputs import atomic_write_json, finite_json
+
+    data = {"a": float("nan"), "b": [float("inf"), -float("inf"), 1.5], "c": {"d": 2}}
+    assert finite_json(data) == {"a": None, "b": [None, None, 1.5], "c": {"d": 2}}
+    atomic_write_json(tmp_path / "x.json", data)
+    for text in ((tmp_path / "x.json").read_text(), dumps_record(data)):
+        assert json.loads(text, parse_constant=lambda c: pytest.fail(c)) == finite_json(data)
 
 
 def test_output_dir_names_the_file_in_the_way(tmp_path):
