@@ -55,13 +55,18 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
             for p in (work / "runs").iterdir()}
     assert runs["fixed"]["episode_steps"] == 600 and runs["uniform"]["episode_steps"] == 200
 
-    # --report-only with more seeds: runs nothing, reports the one finished seed; with
-    # --no-figures it claims no figure.
+    # --report-only with more seeds: runs nothing, reports the one finished seed and fails
+    # naming the unfinished jobs, unless --allow-partial; with --no-figures it claims no
+    # figure.
     rep_out = tmp_path / "rep"
-    assert main(ARGS + ["--seeds", "2", "--report-only", "--no-figures", "--out",
-                        str(rep_out), "--work", str(work)]) == 0
-    text = capsys.readouterr().out
-    assert "0 ran" in text and "not finished, left out of the tables" in text
+    argv = ARGS + ["--seeds", "2", "--report-only", "--no-figures", "--out", str(rep_out),
+                   "--work", str(work)]
+    assert main(argv) == 1
+    assert "train/example2/fixed/s1" in capsys.readouterr().err
+    assert main(argv + ["--allow-partial"]) == 0
+    cap = capsys.readouterr()
+    text = cap.out
+    assert "0 ran" in text and "not finished, left out of the tables" in cap.err
     assert f"wrote into {rep_out}: summary.json, tables.md, run.json (work dir" in text
     assert not list(rep_out.glob("*.png"))
     r = json.loads((rep_out / "summary.json").read_text())["example2"]["fixed"]
