@@ -33,7 +33,7 @@ from ltlcert.verify.network_bounds import (ReluNetwork, network_bounds_with_jaco
                                            network_output_bounds, observation_box)
 
 __all__ = ["Controller", "PolicyController", "PursuitController", "HeadingController",
-           "AbstractionController",
+           "AbstractionController", "heading_network",
            "simulate"]
 
 
@@ -272,6 +272,37 @@ class HeadingController:
         err = np.mod(ref - states[:, 2] + np.pi, 2 * np.pi) - np.pi
         return np.stack([np.where(has, self.speed, 0.0),
                          np.where(has, np.clip(self.k * err, -1, 1), 0.0)], 1)
+
+
+def heading_network(n_q: int, m: int, headings: Mapping[int, float], speed: float = 0.9,
+                    gain: float = 2.0):
+    """A hand-made ReLU actor (a one-member :class:`~ltlcert.rl.networks.BatchedMLP`) for
+    heading control: in automaton state q with a reference ``headings[q]`` = θ*,
+    v = ``speed`` and φ = tanh(k·sin(θ* − θ)); in other states v = φ = 0.
+
+    sin(θ* − θ) = sin θ*·cos θ − cos θ*·sin θ is linear in the observation. Per q one ReLU
+    carries k·sin(θ* − θ) + B with B = k + 1 when q is the automaton state and is off
+    (−B + k sin < 0) otherwise, and one carries onehot_q, which takes the B off again and
+    gives the speed. Every ReLU is stable on every set, so the network is exact under DeepZ:
+    its region is easy to find by simulation, and it is certified by the same network code
+    as a trained actor (the region engine's tests)."""
+    from ltlcert.rl.networks import BatchedMLP
+
+    if not 0 < speed < 1:
+        raise ConfigError(f"speed must lie in (0, 1), got {speed}")
+    n_in, qs = 4 + int(n_q) + int(m), sorted(int(q) for q in headings)
+    actor = BatchedMLP(1, n_in, 2, (2 * len(qs),), "tanh")
+    big = float(gain) + 1.0
+    with torch.no_grad():
+        w1, b1, w2 = actor.weights[0][0], actor.biases[0][0, 0], actor.weights[1][0]
+        for i, q in enumerate(qs):
+            h = float(headings[q])
+            w1[2, 2 * i], w1[3, 2 * i] = gain * np.sin(h), -gain * np.cos(h)
+            w1[4 + q, 2 * i], b1[2 * i] = 2 * big, -big
+            w1[4 + q, 2 * i + 1] = 1.0
+            w2[2 * i, 1], w2[2 * i + 1, 1] = 1.0, -big
+            w2[2 * i + 1, 0] = float(np.arctanh(speed))
+    return actor
 
 
 def simulate(controller: Controller, task, states: np.ndarray, horizon: int,

@@ -129,8 +129,9 @@ def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.nd
     certified : (N,) bool — every state of the owner box succeeds within ``horizon``.
     steps : (N,) int — the last step at which a branch entered the sink (certified owners),
         or the step at which the owner was given up / failed.
-    finished : False if ``time.perf_counter()`` passed ``deadline`` first (then nothing is
-        certified and the owners count as not tried).
+    finished : False if ``time.perf_counter()`` passed ``deadline`` first; then only the
+        owners whose every branch had already closed in the accepting sink are certified
+        (their proof is complete), and the rest count as not tried.
     """
     n = len(lo)
     max_width = np.asarray(max_width, dtype=float)
@@ -141,10 +142,10 @@ def tube_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: np.nd
     slot = np.full(len(blo), tables.initial, dtype=np.int64)
     dead |= np.bincount(owner, minlength=n) > max_boxes
     for j in range(int(horizon) - 1):
-        if time.perf_counter() > deadline:
-            return np.zeros(n, dtype=bool), steps, False
         keep = ~dead[owner]
         blo, bhi, slot, owner = blo[keep], bhi[keep], slot[keep], owner[keep]
+        if time.perf_counter() > deadline:      # owners already closed keep their proof
+            return ~dead & (np.bincount(owner, minlength=n) == 0), steps, False
         if not len(blo):
             break
         if trace is not None:
@@ -210,6 +211,18 @@ def _letter_parts(tables, blo, bhi, slot, owner, dead, steps, j):
     return tuple(np.concatenate(lst) for lst in out)
 
 
+def co_safety_tables(task, horizon: int, engine: str) -> AutomatonTables:
+    """The task's automaton tables, for an engine that needs an accepting sink (co-safety)
+    and a horizon ≥ 2 (ConfigError naming ``engine`` otherwise)."""
+    if horizon < 2:
+        raise ConfigError(f"need horizon ≥ 2, got {horizon}")
+    tables = AutomatonTables.from_task(task)
+    if tables.buchi:
+        raise ConfigError(f"{engine} certify co-safety formulas (an accepting sink); use "
+                          "--engine abstraction for recurrence")
+    return tables
+
+
 def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24),
                   horizon: int = 600, budget: float = 600.0, max_width=(0.05, 0.05, 0.05),
                   max_boxes: int = 1000, max_depth: int = 12, batch: int = 250,
@@ -254,12 +267,7 @@ def certify_tubes(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24)
     progress : called with each batch's summary.
     """
     t0 = time.perf_counter()
-    if horizon < 2:
-        raise ConfigError(f"need horizon ≥ 2, got {horizon}")
-    tables = AutomatonTables.from_task(task)
-    if tables.buchi:
-        raise ConfigError("reach tubes certify co-safety formulas (an accepting sink); use "
-                          "--engine abstraction for recurrence")
+    tables = co_safety_tables(task, horizon, "reach tubes")
     if sets not in SET_KINDS:
         raise ConfigError(f"unknown set kind {sets!r}; choose one of {SET_KINDS}")
     bounds = task.workspace.bounds.as_tuple()
@@ -347,8 +355,8 @@ class _TubeState:
 
     def follow(self, owners: np.ndarray, batch: int, budget: float, rounds: int) -> None:
         """Follow ``owners`` in batches of at most ``batch`` owners and ~``batch`` · 20
-        starting pieces, until the budget runs out (a batch cut short counts as not
-        tried)."""
+        starting pieces, until the budget runs out (in a batch cut short, the owners proved
+        before the cut are kept and the others count as not tried)."""
         if self.sets == "boxes":        # the pieces an owner starts as
             vol = np.prod(np.ceil((self.part.hi - self.part.lo) / self.dyn["max_width"]
                                   ).clip(1), axis=1)
@@ -372,7 +380,11 @@ class _TubeState:
             ok, last, done = outcomes(self.controller, self.tables, self.part.lo[ids],
                                       self.part.hi[ids], self.horizon, **self.dyn,
                                       deadline=self.t0 + budget)
-            if not done:
+            if not done:        # cut by the budget: keep what was proved before the cut
+                self.steps[ids[ok]] = last[ok]
+                self.tried[ids[ok]] = True
+                self.followed += int(ok.sum())
+                self.history.append(self._entry(rounds))
                 return
             self.steps[ids] = np.where(ok, last, np.inf)
             self.tried[ids] = True

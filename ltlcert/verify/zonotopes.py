@@ -22,8 +22,8 @@ One car step from a state zonotope Z (generators as rows, (N, K, 3)):
    ReLUs are exact. The rounding of the network's evaluation in its precision
    (:func:`~ltlcert.verify.network_bounds.rounding_margin`, over the hulls; float32 as the env
    runs it, or float64, :data:`~ltlcert.verify.network_bounds.ARITHMETICS`) adds a generator
-   per output. tanh on [l, u] becomes λz + μ ± r with λ = min(tanh'(l), tanh'(u)) —
-   tanh(z) − λz is then increasing on [l, u] — plus the precision's tanh error. The env's clip of actions to [−1, 1] is
+   per output. tanh on [l, u] becomes λz + μ ± r with λ the chord's slope and μ ± r the
+   range of tanh(z) − λz on [l, u] (:func:`_tanh`), plus the precision's tanh error. The env's clip of actions to [−1, 1] is
    min(max(a, −1), 1) = a − relu(a − 1) (then + relu(−1 − a)), each relu relaxed as above.
 3. **Car step** f(s, a) on the joint zonotope of (s, a), which shares the generators of s:
    mean-value form about a point p of its hull box B, f(z) = f(p) + J(ξ)(z − p) with ξ ∈ B,
@@ -165,11 +165,13 @@ def observation_zonotope(c: np.ndarray, G: np.ndarray, fixed: np.ndarray, cast: 
     return oc, _with_diag(og, np.pad(e, ((0, 0), (0, len(fixed[0])))), np.arange(4))
 
 
-def network_zonotope(net: ReluNetwork, c: np.ndarray, G: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
+def network_zonotope(net: ReluNetwork, c: np.ndarray, G: np.ndarray,
+                     unstable: list | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The actions of the network, evaluated in its precision, over input zonotopes (module
     docstring, item 2), clipped to [−1, 1] as the env clips them. The first K generators
-    stay the input's."""
+    stay the input's. ``unstable``, if given, is appended, per hidden layer, (N,) the number
+    of ReLUs whose pre-activation range straddles 0 (the activation pattern is not fixed on
+    the set)."""
     lo, hi = hull(c, G)
     pre = []
     n_layers = len(net.weights)
@@ -179,6 +181,8 @@ def network_zonotope(net: ReluNetwork, c: np.ndarray, G: np.ndarray
         c, G = c @ w + b, (G.reshape(n * k, d) @ w).reshape(n, k, -1)
         pre.append(hull(c, G))
         if layer < n_layers - 1:
+            if unstable is not None:
+                unstable.append(((pre[-1][0] < 0) & (pre[-1][1] > 0)).sum(axis=1))
             c, G = _relu(c, G)
     with torch.no_grad():
         e = rounding_margin(net, torch.from_numpy(lo), torch.from_numpy(hi),
@@ -192,11 +196,25 @@ def network_zonotope(net: ReluNetwork, c: np.ndarray, G: np.ndarray
 
 
 def _tanh(c: np.ndarray, G: np.ndarray, pad: float) -> tuple[np.ndarray, np.ndarray]:
+    """tanh on [l, u] as λz + μ ± r with λ the chord's slope (tanh(u) − tanh(l))/(u − l):
+    g = tanh − λ·id is smooth, so its extremes on [l, u] are at l, u or where
+    tanh'(z) = 1 − tanh(z)² = λ, z = ±artanh(√(1 − λ)); μ ± r is the range of g there.
+    (The slope min(tanh'(l), tanh'(u)) of DeepZ makes g monotone but keeps only part of
+    the correlation when [l, u] is wide; the chord keeps it all and leaves a smaller r.)
+    g is flat at the critical points, so evaluating it at their rounded values misses its
+    extreme by O(ε²); r is padded by 10⁻¹⁴ besides the precision's tanh error."""
     l, u = hull(c, G)
     tl, tu = np.tanh(l), np.tanh(u)
-    lam = np.minimum(1 - tl ** 2, 1 - tu ** 2).clip(min=0.0)
-    gl, gu = tl - lam * l, tu - lam * u      # tanh − λ·id is increasing on [l, u]
-    mu, r = 0.5 * (gl + gu), 0.5 * (gu - gl) * (1 + _REL) + pad + 1e-15
+    wide = (u - l) > 1e-9
+    chord = (tu - tl) / np.where(wide, u - l, 1.0)
+    lam = np.where(wide, chord, 1 - tl ** 2).clip(0.0, 1.0)
+    zc = np.arctanh(np.sqrt(np.clip(1 - lam, 0.0, 1 - 1e-16)))
+    vals = [tl - lam * l, tu - lam * u]
+    for z in (zc, -zc):
+        inside = (z > l) & (z < u)
+        vals.append(np.where(inside, np.tanh(z) - lam * z, vals[0]))
+    gmin, gmax = np.minimum.reduce(vals), np.maximum.reduce(vals)
+    mu, r = 0.5 * (gmin + gmax), 0.5 * (gmax - gmin) * (1 + _REL) + pad + 1e-14
     return lam * c + mu, _with_diag(G * lam[:, None, :], r)
 
 
@@ -249,12 +267,13 @@ def reduce_order(G: np.ndarray, order: int) -> np.ndarray:
 
 
 def closed_loop_zonotope(net: ReluNetwork, fixed: np.ndarray, c: np.ndarray, G: np.ndarray,
-                         *, order: int, dt: float, integrator: str, bounds
-                         ) -> tuple[np.ndarray, np.ndarray]:
+                         *, order: int, dt: float, integrator: str, bounds,
+                         unstable: list | None = None) -> tuple[np.ndarray, np.ndarray]:
     """One step of the closed loop s ↦ f(s, π(s, q, V)) on state zonotopes, reduced to
-    ``order`` + 3 generators. ``fixed`` (N, F): each zonotope's one-hot q and V bits."""
+    ``order`` + 3 generators. ``fixed`` (N, F): each zonotope's one-hot q and V bits;
+    ``unstable`` as :func:`network_zonotope`."""
     oc, og = observation_zonotope(c, G, fixed, net.arithmetic.cast)
-    ca, ga = network_zonotope(net, oc, og)
+    ca, ga = network_zonotope(net, oc, og, unstable)
     c2, G2 = step_zonotope(c, G, ca, ga, dt=dt, integrator=integrator, bounds=bounds)
     return c2, reduce_order(G2, order)
 
@@ -270,6 +289,10 @@ def zonotope_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: n
     An owner is given up when it holds more than ``max_pieces`` zonotopes (one per automaton
     branch), or when a zonotope's hull grows wider than ``max_extent`` in x, y or θ.
     ``trace(j, c, G, slot, owner)`` sees the zonotopes of the live owners at every step j.
+
+    When ``time.perf_counter()`` passes ``deadline`` the owners whose every branch has
+    already closed in the accepting sink are still certified (their proof is complete);
+    the others count as not certified, and ``finished`` is False.
     """
     net = getattr(controller, "net", None)
     if not isinstance(net, ReluNetwork):
@@ -282,10 +305,11 @@ def zonotope_outcomes(controller, tables: AutomatonTables, lo: np.ndarray, hi: n
     slot = np.full(n, tables.initial, dtype=np.int64)
     owner = np.arange(n)
     for j in range(int(horizon) - 1):
-        if time.perf_counter() > deadline:
-            return np.zeros(n, dtype=bool), steps, False
         keep = ~dead[owner]
         c, G, slot, owner = c[keep], G[keep], slot[keep], owner[keep]
+        if time.perf_counter() > deadline:
+            open_ = np.bincount(owner, minlength=n) > 0
+            return ~dead & ~open_, steps, False
         if not len(c):
             break
         if trace is not None:

@@ -1,0 +1,102 @@
+"""Witnesses of the region engine (``ltlcert.verify.regions``, issue 27 item 1): splitting
+a zonotope is exact; on a hand-made heading controller whose region is found by dense
+simulation, every sampled state of a certified tile succeeds and the certified share of the
+true region is measured; the certified volume is reported per automaton state."""
+
+import numpy as np
+import pytest
+import torch
+
+from ltlcert.envs.task import make_task
+from ltlcert.envs.workspace import Workspace
+from ltlcert.errors import ConfigError
+from ltlcert.verify.controllers import HeadingController, PolicyController, heading_network
+from ltlcert.verify.regions import (_split, certified_sets, certify_regions, plot_regions,
+                                    region_volumes, time_to_accept)
+from ltlcert.verify.zonotopes import box_zonotope
+
+
+@pytest.fixture(scope="module")
+def strip():
+    torch.set_num_threads(1)
+    ws = Workspace((-5, 5, -5, 5), {"a": (2.0, 4.5, -4.5, 4.5)})
+    task = make_task("F a", ws)
+    ctrl = PolicyController(heading_network(task.ldba.n_states, task.ldba.n_acc, {0: 0.0}),
+                            task.ldba.n_states, task.ldba.n_acc, arithmetic="float64")
+    return task, ctrl
+
+
+#: tiles with centres in x ∈ [−1, 2] (the rest of X stays unknown), all y, θ within ±π/2
+WITHIN = ([-1.0, -5.0, -np.pi / 2], [2.0, 5.0, np.pi / 2])
+
+
+@pytest.fixture(scope="module")
+def cert(strip):
+    task, ctrl = strip
+    return certify_regions(ctrl, task, grid=(10, 10, 16), horizon=200, budget=np.inf,
+                           split_width=(0.5, 0.5, 0.2), max_pieces=256, passes=1,
+                           within=WITHIN)
+
+
+def test_split_is_exact():
+    rng = np.random.default_rng(0)
+    c, G = box_zonotope(np.zeros((1, 3)), np.ones((1, 3)), 6)
+    G = G + 0.3 * rng.standard_normal(G.shape)
+    c2, G2, origin = _split(c, G, np.array([0]), np.ones(3))
+    assert (origin == 0).all() and len(c2) == 2
+    eps = rng.uniform(-1, 1, (2000, G.shape[1]))
+    pts = c[0] + eps @ G[0]
+    k = np.argmax(np.abs(G[0]).max(axis=1))
+    side = (eps[:, k] > 0).astype(int)     # ε_k ≤ 0: the first half, else the second
+    e2 = eps.copy()
+    e2[:, k] = 2 * eps[:, k] - np.where(side, 1, -1)
+    back = c2[side] + np.einsum("nk,nkd->nd", e2, G2[side])
+    assert np.allclose(back, pts) and (np.abs(e2) <= 1 + 1e-12).all()
+
+
+def test_heading_network_is_the_heading_law(strip):
+    task, ctrl = strip
+    rng = np.random.default_rng(1)
+    s = np.column_stack([rng.uniform(-5, 5, 200), rng.uniform(-5, 5, 200),
+                         rng.uniform(-np.pi, np.pi, 200)])
+    q, v = np.zeros(200, dtype=np.int64), np.ones(200, dtype=np.int64)
+    a = ctrl.actions(None, s, q, v)
+    assert np.allclose(a[:, 0], 0.9) and np.allclose(a[:, 1], np.tanh(-2 * np.sin(s[:, 2])))
+
+
+def test_certified_tiles_succeed_and_cover_most_of_the_true_region(strip, cert):
+    task, ctrl = strip
+    rng = np.random.default_rng(2)
+    n = 20000
+    pts = rng.uniform(WITHIN[0], WITHIN[1], (n, 3))
+    t = time_to_accept(ctrl, task, pts, np.zeros(n, dtype=np.int64), 200)
+    true = np.isfinite(t)
+    covered = cert.covers(pts)
+    assert not (covered & ~true).any()          # certified ⊆ true, on every sample
+    # k is an upper bound on the steps to acceptance at every sampled state
+    sets = certified_sets(cert)
+    lo, hi = np.array([s["lo"] for s in sets]), np.array([s["hi"] for s in sets])
+    k = np.array([s["steps"] for s in sets])
+    inside = ((pts[:, None] >= lo[None]) & (pts[:, None] <= hi[None])).all(axis=2)
+    for i in np.flatnonzero(covered)[:2000]:
+        assert t[i] <= k[inside[i]].min()
+    ratio = (covered & true).sum() / true.sum()
+    assert 0.8 <= ratio <= 1.0, ratio           # measured: 0.885 (20,000 samples)
+    assert 0.8 < true.mean() < 0.95             # measured 0.899: not everything succeeds
+    assert cert.settings["pieces_landed"] > 0   # proofs reuse certified tiles
+    assert cert.settings["splits"] > 0
+
+
+def test_volumes_per_state_and_maps(strip, cert, tmp_path):
+    task, _ = strip
+    (row,) = region_volumes(cert)
+    assert row["q"] == 0 and 0 < row["certified_volume"] < row["free_volume"]
+    assert row["certified_of_free"] == pytest.approx(cert.coverage()["certified"])
+    path = plot_regions(cert, task, tmp_path / "regions.png", bands=4)
+    assert path.stat().st_size > 1000
+
+
+def test_the_region_engine_needs_a_network(strip):
+    task, _ = strip
+    with pytest.raises(ConfigError, match="network policy"):
+        certify_regions(HeadingController({0: 0.0}), task, grid=(2, 2, 2), budget=1)
