@@ -42,6 +42,7 @@ SCHEMAS = {
     "reproduce_run": 1,   # ltlcert reproduce: run.json
     "counterexample": 1,  # python -m ltlcert.certify.search: ce<k>.json
     "comparison": 1,      # ltlcert compare: comparison.json
+    "certificate": 1,     # ltlcert certify: certify.json (docs/schemas/certificate.schema.json)
 }
 
 #: The lock file of an output directory (see :func:`locked_dir`).

@@ -7,7 +7,10 @@ the reachable set of a small box around each evaluation start for the whole hori
 zonotope per automaton branch; *tubes* does the same with a union of boxes; *abstraction*
 builds the multi-step box abstraction of the closed loop and certifies
 the boxes from which every abstract path reaches acceptance (or, for recurrence, the Büchi
-fixed point). Both refine within the budget, then simulate every start of the evaluation
+fixed point); *regions* certifies tiles of the whole workspace × heading per automaton state
+(``ltlcert.verify.regions``) and lists them in ``certify.json`` for ``ltlcert
+check-certificate``. ``--budget`` caps the whole command: the evaluation starts are simulated
+first, the search gets what is left. All refine within the budget, then simulate every start of the evaluation
 sets (the config's n_initial states with its evaluation seed, and 1,000 with seed + 1, as
 ``ltlcert reproduce``) and fail with exit status 2 if a certified start does not succeed (a
 soundness bug).
@@ -21,7 +24,7 @@ from pathlib import Path
 
 __all__ = ["register", "run", "ENGINES"]
 
-ENGINES = ("auto", "zonotopes", "tubes", "abstraction")
+ENGINES = ("auto", "zonotopes", "tubes", "abstraction", "regions")
 
 
 def register(subparsers) -> None:
@@ -53,13 +56,23 @@ def register(subparsers) -> None:
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
                    help="tubes: pieces one tube may hold before it is given up; zonotopes: "
                         "automaton branches (default 1000 for tubes, 32 for zonotopes)")
-    p.add_argument("--grid", default="40x40x24", metavar="NXxNYxNT",
-                   help="base grid of (x, y, θ) boxes (default 40x40x24)")
+    p.add_argument("--grid", default=None, metavar="NXxNYxNT",
+                   help="base grid of (x, y, θ) boxes (default 40x40x24; regions: 20x20x24)")
     p.add_argument("--hold", type=int, default=20,
                    help="abstraction: car steps per abstract transition, the policy "
                         "re-bounded at each (default 20)")
     p.add_argument("--budget", type=float, default=600.0,
-                   help="seconds for abstraction and refinement (default 600)")
+                   help="seconds for the whole command, the simulations of the evaluation "
+                        "starts and of the certified sets included (default 600)")
+    p.add_argument("--split-width", type=float, nargs=3, default=(0.25, 0.25, 0.2),
+                   metavar=("WX", "WY", "WT"),
+                   help="regions: split a propagated set wider than this (default 0.25 "
+                        "0.25 0.2)")
+    p.add_argument("--max-pieces", type=int, default=128,
+                   help="regions: pieces one tile's set may split into (default 128)")
+    p.add_argument("--samples", type=int, default=100_000,
+                   help="regions: states simulated inside the certified sets, within the "
+                        "budget (default 100000)")
     p.add_argument("--horizon", type=int, default=None,
                    help="steps within which φ must be accepted (default: the config's "
                         "evaluation horizon)")
@@ -81,19 +94,29 @@ def run(args) -> int:
     from ltlcert.outputs import output_dir
     from ltlcert.rl.train import load_agent
     from ltlcert.verify.certificate import evaluation_sets, finish_certificate
-    from ltlcert.verify.controllers import PolicyController
+    from ltlcert.verify.controllers import PolicyController, simulate
     from ltlcert.verify.refine import certify_controller
 
-    import numpy as np
-    import torch
+    import time
 
-    # One thread: on a shared machine torch's thread pool spins against other processes
-    # (13× slower measured on 2 busy cores); the work is vectorised over boxes anyway.
-    torch.set_num_threads(1)
+    import numpy as np
+
+    from ltlcert.verify.steepness import local_gain
+    from ltlcert.verify.threads import single_thread
+
+    t0 = time.perf_counter()
+    single_thread()       # torch and BLAS (ltlcert.verify.threads)
     src = Path(args.run)
     dest = output_dir(args.out_dir if args.out_dir is not None else
                       (src if src.is_dir() else src.parent), "--out-dir")
-    g = parse_grid(args.grid)
+    engine_name = args.engine
+    g = parse_grid(args.grid if args.grid is not None else
+                   ("20x20x24" if engine_name == "regions" else "40x40x24"))
+    budget = float(args.budget)
+    if not budget >= 0:
+        from ltlcert.errors import ConfigError
+
+        raise ConfigError(f"--budget must be ≥ 0 seconds, got {args.budget}")
     agent, meta = load_agent(src)
     cfg = config_from_dict(meta["experiment"])
     task = build_task(cfg)
@@ -102,6 +125,11 @@ def run(args) -> int:
                             member=args.member, method=args.method,
                             arithmetic=args.arithmetic)
     sets = evaluation_sets(cfg, task, args.n_tight)
+    # the final simulations first: the search gets what is left of the budget
+    success = {k: simulate(ctrl, task, v, horizon) for k, v in sets.items()}
+    first = next(iter(sets))
+    gain = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
+    left = budget - (time.perf_counter() - t0) - _RESERVE
 
     def progress(entry):
         if not args.json:
@@ -112,7 +140,11 @@ def run(args) -> int:
                   f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
 
     engine = _engine(args.engine, task)
-    if engine in ("tubes", "zonotopes"):
+    regions = None
+    if engine == "regions":
+        regions, cert = _regions(args, ctrl, task, cfg, src, (g.nx, g.ny, g.nt), horizon,
+                                 t0, budget, progress)
+    elif engine in ("tubes", "zonotopes"):
         from ltlcert.verify.tubes import certify_tubes
 
         zono = engine == "zonotopes"
@@ -120,7 +152,7 @@ def run(args) -> int:
         boxes = args.max_boxes if args.max_boxes is not None else (32 if zono else 1000)
         w = _positive(start, "--start-width"), _positive(args.max_width, "--max-width")
         cert = certify_tubes(ctrl, task, grid=(g.nx, g.ny, g.nt), horizon=horizon,
-                             budget=args.budget, max_width=(w[1],) * 3,
+                             budget=max(left, 0.0), max_width=(w[1],) * 3,
                              start_width=(w[0],) * 3,
                              max_boxes=_positive(boxes, "--max-boxes"),
                              sets="zonotopes" if zono else "boxes",
@@ -131,19 +163,35 @@ def run(args) -> int:
                              priority=np.concatenate(list(sets.values())), progress=progress)
     else:
         cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
-                                  horizon=horizon, budget=args.budget, progress=progress)
+                                  horizon=horizon, budget=max(left, 0.0), progress=progress)
     res = finish_certificate(cert, ctrl, task, sets, horizon, dest, {
         "run": str(src), "member": args.member, "method": args.method, "engine": engine,
         "arithmetic": args.arithmetic,
         "bounds": {"crown": "CROWN ∩ IBP", "crown-ibp": "CROWN-IBP ∩ IBP",
                    "ibp": "IBP"}[args.method],
-        "experiment": cfg.name if hasattr(cfg, "name") else None})
-    first = res["local_gain"]["set"]
+        "experiment": cfg.name if hasattr(cfg, "name") else None,
+        **({"regions": regions} if regions is not None else {})},
+        success=success, gain=gain)
+    if regions is not None:
+        from ltlcert.verify.regions import plot_regions
+
+        res["regions_figure"] = str(plot_regions(cert, task, dest / "regions.png"))
+    res["wall_seconds"] = time.perf_counter() - t0
     if args.json:
         print(json.dumps(res))
     else:
         print(f"certified: {100 * res['coverage']['certified']:.1f}% of the free workspace "
-              f"(q0, V full) in {cert.settings['seconds']:.0f} s")
+              f"(q0, V full) in {cert.settings['seconds']:.0f} s "
+              f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget)")
+        for row in (regions or {}).get("volumes", []):
+            sat = row.get("certified_of_satisfiable")
+            print(f"q{row['q']}: {100 * row['certified_of_free']:.2f}% of the free volume"
+                  + (f", {100 * sat:.2f}% of the satisfiable volume" if sat is not None
+                     else ""))
+        if regions is not None:
+            ch = regions["check"]
+            print(f"{ch['samples']} states sampled in {len(regions['sets'])} certified sets: "
+                  f"{ch['violations']} violations")
         for name, row in res["starts"].items():
             frac = row["certified_of_success"]
             print(f"{name}: {row['success']}/{row['n']} succeed in simulation, "
@@ -156,6 +204,50 @@ def run(args) -> int:
         print("json:", res["json"])
         print("figure:", res["figure"])
     return 0
+
+
+#: Seconds of the budget kept for writing certify.json and drawing the figures.
+_RESERVE = 3.0
+
+
+def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
+    """The region engine, its volumes against the abstraction's satisfiable cells, and the
+    simulation of ``--samples`` states in the certified sets (a certified one that fails
+    raises SoundnessError), within what is left of the budget."""
+    import time
+
+    from ltlcert.errors import SoundnessError
+    from ltlcert.verify.check import policy_digest, read_sets, sample_sets
+    from ltlcert.verify.regions import (certified_sets, certify_regions, region_volumes,
+                                        satisfiable_cells)
+
+    end = t0 + budget - _RESERVE
+    cells, sat = satisfiable_cells(cfg, task)
+    # a tenth of what is left (at least 5 s where the budget allows) for the sampled check
+    search_end = end - max(min(5.0, 0.5 * (end - time.perf_counter())),
+                           0.1 * (end - time.perf_counter()))
+    cert = certify_regions(ctrl, task, grid=grid, horizon=horizon, budget=budget,
+                           deadline=search_end, order=_positive(args.order, "--order"),
+                           split_width=tuple(_positive(w, "--split-width")
+                                             for w in args.split_width),
+                           max_pieces=_positive(args.max_pieces, "--max-pieces"),
+                           progress=progress)
+    records = certified_sets(cert)
+    sets = read_sets(records, cert.tables, task.workspace.bounds.as_tuple(), horizon)
+    check = sample_sets(ctrl, task, sets, horizon, max(int(args.samples), 0), seed=1,
+                        deadline=end)
+    if check["violations"]:
+        v = check["first_violations"][0]
+        raise SoundnessError(f"{check['violations']} sampled state(s) of certified sets fail "
+                             f"in simulation, e.g. {v['state']} in set {v['set']}: the "
+                             "certificate is unsound (a bug in ltlcert.verify); please report it")
+    policy = src / "policy.npz" if src.is_dir() else src
+    return {"sets": records, "volumes": region_volumes(cert, cells, sat),
+            "satisfiable": {"grid": [int(n) for n in cells.shape],
+                            "what": "Pmax > 0 of the grid abstraction "
+                                    "(ltlcert.certify.paper.config_instance)"},
+            "check": check,
+            "policy_sha256": policy_digest(policy) if policy.is_file() else None}, cert
 
 
 def _engine(name: str, task) -> str:

@@ -34,16 +34,20 @@ def evaluation_sets(cfg, task, n_tight: int = 1000) -> dict[str, np.ndarray]:
 
 
 def check_starts(cert: Certificate, controller, task, sets: dict[str, np.ndarray],
-                 horizon: int) -> dict[str, dict]:
-    """Simulate every start of every set; raise SoundnessError if a certified one fails.
+                 horizon: int, success: dict[str, np.ndarray] | None = None
+                 ) -> dict[str, dict]:
+    """Simulate every start of every set (or take ``success[name]``, simulated before the
+    search); raise SoundnessError if a certified one fails.
 
     Returns, per set: ``certified`` (n,) bool, ``success`` (n,) bool and the counts.
     """
     out = {}
+    given = success
     for name, states in sets.items():
         states = np.asarray(states, dtype=float)
         covered = cert.covers(states)
-        success = simulate(controller, task, states, horizon)
+        success = (simulate(controller, task, states, horizon) if given is None
+                   else np.asarray(given[name], dtype=bool))
         bad = np.flatnonzero(covered & ~success)
         if len(bad):
             raise SoundnessError(
@@ -74,19 +78,24 @@ def certificate_summary(cert: Certificate, starts: dict[str, dict], extra: dict 
 
 
 def finish_certificate(cert: Certificate, controller, task, sets: dict[str, np.ndarray],
-                       horizon: int, dest, extra: dict | None = None) -> dict:
+                       horizon: int, dest, extra: dict | None = None,
+                       success: dict[str, np.ndarray] | None = None,
+                       gain: dict | None = None) -> dict:
     """What follows every certification: simulate every start (:func:`check_starts`, which
     raises on a soundness bug), summarise, add the controller's local gain along the first
     set's trajectories (:func:`~ltlcert.verify.steepness.local_gain`), and write
-    ``dest/certify.json`` and ``dest/certify.png``. Returns the summary, with the paths of both
-    files added ("json", "figure"; not in the file)."""
-    from ltlcert.outputs import atomic_write_json
+    ``dest/certify.json`` (schema ``ltlcert.certificate/1``) and ``dest/certify.png``.
+    ``success`` and ``gain``: the simulations and the local gain, done before the search
+    (``ltlcert certify`` does, so that its budget covers them). Returns the summary, with the
+    paths of both files added ("json", "figure"; not in the file)."""
+    from ltlcert.outputs import atomic_write_json, with_schema
     from ltlcert.verify.steepness import local_gain
 
-    starts = check_starts(cert, controller, task, sets, horizon)
-    res = certificate_summary(cert, starts, extra)
+    starts = check_starts(cert, controller, task, sets, horizon, success)
+    res = with_schema("certificate", certificate_summary(cert, starts, extra))
     first = next(iter(sets))
-    res["local_gain"] = {"set": first, **local_gain(controller, task, sets[first], horizon)}
+    res["local_gain"] = gain if gain is not None else {
+        "set": first, **local_gain(controller, task, sets[first], horizon)}
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))

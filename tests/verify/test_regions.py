@@ -100,3 +100,60 @@ def test_the_region_engine_needs_a_network(strip):
     task, _ = strip
     with pytest.raises(ConfigError, match="network policy"):
         certify_regions(HeadingController({0: 0.0}), task, grid=(2, 2, 2), budget=1)
+
+
+@pytest.fixture(scope="module")
+def small(strip):
+    """A certificate of the tiles near a (x ∈ [0, 2], |θ| ≤ π/4): cheap to re-check."""
+    task, ctrl = strip
+    return certify_regions(ctrl, task, grid=(10, 10, 16), horizon=200, budget=np.inf,
+                           split_width=(0.5, 0.5, 0.2), max_pieces=256, passes=1,
+                           within=([0.0, -5.0, -np.pi / 4], [2.0, 5.0, np.pi / 4]))
+
+
+def test_the_checker_reproves_every_set_and_rejects_tampered_ones(strip, small):
+    from ltlcert.verify.check import check_sets, read_sets, sample_sets
+
+    task, ctrl = strip
+    bounds = task.workspace.bounds.as_tuple()
+    records = certified_sets(small)
+    sets = read_sets(records, small.tables, bounds, 200)
+    assert len(records) > 20 and (check_sets(ctrl, task, sets, small.settings) == 0).all()
+    sim = sample_sets(ctrl, task, sets, 200, 20000, seed=3)
+    assert sim["samples"] == 20000 and sim["violations"] == 0
+    # tampered: a set at x ≤ 1 claimed to reach a (x ≥ 2) in 1 step (≥ 11 needed at 0.09 a
+    # step), and a set stretched over every heading (west-facing states fail)
+    far = [i for i, r in enumerate(records) if r["hi"][0] <= 1.0]
+    bad = [dict(r) for r in records]
+    bad[far[0]] = {**bad[far[0]], "steps": 1}
+    bad[far[1]] = {**bad[far[1]], "lo": [*bad[far[1]]["lo"][:2], -np.pi],
+                   "hi": [*bad[far[1]]["hi"][:2], np.pi]}
+    reasons = check_sets(ctrl, task, read_sets(bad, small.tables, bounds, 200),
+                         small.settings)
+    assert reasons[far[0]] != 0 and reasons[far[1]] != 0
+
+
+def test_malformed_sets_are_named(strip, small):
+    from ltlcert.verify.check import CertificateError, read_sets
+
+    task, _ = strip
+    bounds = task.workspace.bounds.as_tuple()
+    good = certified_sets(small)[0]
+    for bad, match in [({**good, "lo": [0, 0]}, r"sets\[0\]: lo and hi"),
+                       ({**good, "hi": [9.0, 0.0, 0.0]}, "leaves the workspace"),
+                       ({**good, "steps": 0}, "steps must be"),
+                       ({**good, "q": good["q"] + 1}, "do not match"),
+                       ({k: v for k, v in good.items() if k != "v"}, "must have")]:
+        with pytest.raises(CertificateError, match=match):
+            read_sets([bad], small.tables, bounds, 200)
+
+
+def test_boxes_cover_is_exact():
+    from ltlcert.verify.check import boxes_cover
+
+    blo = np.array([[0, 0, 0], [1, 0, 0]], float)
+    bhi = np.array([[1, 1, 1], [2, 1, 1]], float)
+    assert boxes_cover(np.array([0.5, 0.2, 0.2]), np.array([1.5, 0.8, 0.8]), blo, bhi)
+    assert not boxes_cover(np.array([0.5, 0.2, 0.2]), np.array([2.1, 0.8, 0.8]), blo, bhi)
+    gap = np.array([[0, 0, 0], [1, 0, 0.5]], float), np.array([[1, 1, 1], [2, 1, 1]], float)
+    assert not boxes_cover(np.array([0.5, 0.2, 0.2]), np.array([1.5, 0.8, 0.8]), *gap)
