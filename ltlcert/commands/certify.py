@@ -132,7 +132,11 @@ def run(args) -> int:
     left = budget - (time.perf_counter() - t0) - _RESERVE
 
     def progress(entry):
-        if not args.json:
+        if not args.json and "pass" in entry:      # the region engine's batches
+            print(f"pass {entry['pass']}: {entry['proved']} of {entry['tried']} proved, "
+                  f"{entry['certified_pairs']} (tile, state) pairs certified, "
+                  f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
+        elif not args.json:
             print(f"round {entry['round']}: {entry['leaves']} leaves"
                   + (f" ({entry['tried']} followed)" if "tried" in entry else "")
                   + ", certified "

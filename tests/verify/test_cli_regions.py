@@ -1,0 +1,65 @@
+"""``ltlcert certify --engine regions`` and ``ltlcert check-certificate`` end to end on a
+tiny trained run (issue 27 item 2): the certificate lists its sets and matches its
+JSON Schema, the checker accepts it and rejects it tampered."""
+
+import json
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+from ltlcert.cli import main
+
+SCHEMA = Path(__file__).resolve().parents[2] / "docs" / "schemas" / "certificate.schema.json"
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("regions") / "run"
+    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "300",
+                 "--seed", "3", "--out", str(run), "--no-progress",
+                 "--set", "ddpg.hidden=[8,8]", "--set", "ddpg.learning_starts=100",
+                 "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=6"]) == 0
+    return run
+
+
+@pytest.fixture(scope="module")
+def certificate(tiny_run, tmp_path_factory):
+    out = tmp_path_factory.mktemp("regions_out")
+    assert main(["certify", str(tiny_run), "--engine", "regions", "--grid", "20x20x4",
+                 "--horizon", "30", "--n-tight", "20", "--budget", "120", "--samples", "3000",
+                 "--arithmetic", "float64", "--out-dir", str(out)]) == 0
+    return out / "certify.json"
+
+
+def test_the_certificate_lists_its_sets_and_matches_its_schema(certificate):
+    data = json.loads(certificate.read_text())
+    jsonschema.validate(data, json.loads(SCHEMA.read_text()))
+    reg = data["regions"]
+    # the tiles inside b in q1 enter the accepting sink at the first step
+    assert any(s["q"] == 1 and s["steps"] == 1 for s in reg["sets"])
+    assert reg["check"]["samples"] == 3000 and reg["check"]["violations"] == 0
+    assert {r["q"] for r in reg["volumes"]} == {0, 1}
+    assert (certificate.parent / "regions.png").exists()
+
+
+def test_check_certificate_accepts_it_and_rejects_it_tampered(certificate, tmp_path, capsys):
+    capsys.readouterr()
+    assert main(["check-certificate", str(certificate), "--samples", "2000"]) == 0
+    assert "certificate verified" in capsys.readouterr().out
+    data = json.loads(certificate.read_text())
+    i = next(k for k, s in enumerate(data["regions"]["sets"]) if s["steps"] == 1)
+    data["regions"]["sets"][i]["hi"][0] = 5.0       # stretched far outside b
+    data["regions"]["sets"][i]["lo"][0] = -5.0
+    bad = tmp_path / "certify.json"
+    bad.write_text(json.dumps(data))
+    assert main(["check-certificate", str(bad), "--samples", "200"]) == 1
+    assert "certificate rejected" in capsys.readouterr().out
+
+
+def test_check_certificate_names_a_file_that_is_not_one(tmp_path, capsys):
+    p = tmp_path / "x.json"
+    p.write_text('{"schema": "ltlcert.evaluation/1"}')
+    assert main(["check-certificate", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "not an ltlcert.certificate/1 file" in err and len(err.strip().splitlines()) == 1
