@@ -7,16 +7,6 @@ import pytest
 from ltlcert.cli import main
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("certify") / "run"
-    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "300",
-                 "--seed", "3", "--out", str(run), "--no-progress",
-                 "--set", "ddpg.hidden=[8,8]", "--set", "ddpg.learning_starts=100",
-                 "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=6"]) == 0
-    return run
-
-
 def test_certify_writes_json_and_heat_map(tiny_run, tmp_path, capsys):
     capsys.readouterr()
     code = main(["certify", str(tiny_run), "--engine", "abstraction", "--grid", "8x8x6",

@@ -14,16 +14,6 @@ SCHEMA = Path(__file__).resolve().parents[2] / "docs" / "schemas" / "certificate
 
 
 @pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("regions") / "run"
-    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "300",
-                 "--seed", "3", "--out", str(run), "--no-progress",
-                 "--set", "ddpg.hidden=[8,8]", "--set", "ddpg.learning_starts=100",
-                 "--set", "ddpg.batch_size=16", "--set", "evaluation.n_initial=6"]) == 0
-    return run
-
-
-@pytest.fixture(scope="module")
 def certificate(tiny_run, tmp_path_factory):
     out = tmp_path_factory.mktemp("regions_out")
     assert main(["certify", str(tiny_run), "--engine", "regions", "--grid", "20x20x4",
