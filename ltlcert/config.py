@@ -363,6 +363,9 @@ class GuidanceConfig:
     """Share of every minibatch drawn from the demonstration buffer."""
     bc_steps: int = 0
     """Behaviour-cloning updates of the actor on the demonstrations before training."""
+    bc_weight: float = 0.0
+    """Weight λ of a behaviour-cloning term kept in the actor's loss during training, on the
+    demonstration rows whose action the critic prefers (Q-filter, Nair et al. 2018); 0: none."""
     explore: float = 0.0
     """Probability, per step and seed, that the behaviour policy takes the abstraction
     controller's action instead of the actor's plus noise."""
@@ -397,17 +400,22 @@ class GuidanceConfig:
         if (share > 0) != (counts["demo_steps"] > 0):
             raise ConfigError(f"{key}.demo_share and {key}.demo_steps go together: got "
                               f"demo_share = {share}, demo_steps = {counts['demo_steps']}")
-        if counts["bc_steps"] and not counts["demo_steps"]:
-            raise ConfigError(f"{key}.bc_steps clones the demonstrations: set "
-                              f"{key}.demo_steps > 0 too")
+        bc_weight = _num(f"{key}.bc_weight", d.get("bc_weight", 0.0))
+        _need(f"{key}.bc_weight", 0 <= bc_weight <= 1000, "in [0, 1000]", bc_weight)
+        if (counts["bc_steps"] or bc_weight) and not counts["demo_steps"]:
+            raise ConfigError(f"{key}.bc_steps and {key}.bc_weight clone the demonstrations: "
+                              f"set {key}.demo_steps > 0 too")
         return cls(grid, hold, shaping, counts["demo_steps"], share, counts["bc_steps"],
-                   explore, counts["explore_steps"])
+                   explore, counts["explore_steps"], bc_weight)
 
     def to_dict(self) -> dict:
-        return {"grid": list(self.grid), "hold": self.hold, "shaping": self.shaping,
-                "demo_steps": self.demo_steps, "demo_share": self.demo_share,
-                "bc_steps": self.bc_steps, "explore": self.explore,
-                "explore_steps": self.explore_steps}
+        out = {"grid": list(self.grid), "hold": self.hold, "shaping": self.shaping,
+               "demo_steps": self.demo_steps, "demo_share": self.demo_share,
+               "bc_steps": self.bc_steps, "explore": self.explore,
+               "explore_steps": self.explore_steps}
+        if self.bc_weight:    # absent when 0: the screening runs before it keep their keys
+            out["bc_weight"] = self.bc_weight
+        return out
 
 
 _SECTIONS = {"task": TaskConfig, "workspace": WorkspaceConfig, "reward": RewardConfig,

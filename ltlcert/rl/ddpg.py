@@ -225,6 +225,8 @@ class Batch(NamedTuple):
     truncated: torch.Tensor
     obs_actions: torch.Tensor | None = None
     discounts: torch.Tensor | None = None
+    demo: torch.Tensor | None = None
+    """(S, B) 1.0 on rows that are demonstrations (``ltlcert.rl.levers``), else None."""
 
 
 def _member_norm(views: tuple[list[torch.Tensor], list[torch.Tensor]]) -> torch.Tensor:
@@ -389,8 +391,8 @@ class DDPG:
         torch._foreach_copy_(self.actor_target.tensors(), self.actor.tensors())
 
     @torch.inference_mode()
-    def update(self, batch: Batch, metrics: bool = True, train_actor: bool = True
-               ) -> dict[str, torch.Tensor]:
+    def update(self, batch: Batch, metrics: bool = True, train_actor: bool = True,
+               bc_weight: float = 0.0) -> dict[str, torch.Tensor]:
         """One DDPG update of every member (Algorithm 2, lines 15–18). With
         ``cfg.flush_denormals`` it runs in flush-to-zero mode, and only it: acting and
         evaluation keep IEEE arithmetic.
@@ -410,12 +412,12 @@ class DDPG:
         decides when to pay for ``.item()``.
         """
         if not self.cfg.flush_denormals:
-            return self._update(batch, metrics, train_actor)
+            return self._update(batch, metrics, train_actor, bc_weight)
         with flushing_denormals():
-            return self._update(batch, metrics, train_actor)
+            return self._update(batch, metrics, train_actor, bc_weight)
 
-    def _update(self, batch: Batch, metrics: bool, train_actor: bool = True
-                ) -> dict[str, torch.Tensor]:
+    def _update(self, batch: Batch, metrics: bool, train_actor: bool = True,
+                bc_weight: float = 0.0) -> dict[str, torch.Tensor]:
         """The update itself (the IEEE or flushed arithmetic is the caller's)."""
         S, n = self.n_members, batch.obs.shape[1]
         # One actor pass: online members on s (for the actor loss, before any update),
@@ -441,7 +443,10 @@ class DDPG:
         q_pi = self.critic.forward(torch.cat([batch.obs, pi], dim=-1), cache)
         d_in = self.critic.backward(cache, torch.full_like(q_pi, -1.0 / n), None,
                                     need_input=True)
-        d_pre = d_in[..., self.obs_dim:] * (1.0 - pi * pi)  # through tanh
+        d_a = d_in[..., self.obs_dim:]
+        if bc_weight and batch.demo is not None:
+            d_a = d_a + self._filtered_cloning(batch, pi, q, q_pi[..., 0], bc_weight)
+        d_pre = d_a * (1.0 - pi * pi)  # through tanh
         self.actor.backward([c[:S] for c in a_cache], d_pre, self._actor_grad_views)
         if train_actor:    # False: a critic warm start (ltlcert.rl.levers)
             self.actor_opt.step(self._actor_grad_views)
@@ -452,6 +457,16 @@ class DDPG:
         return {"critic_loss": (td * td).mean(dim=1), "actor_loss": -q_pi.mean(dim=(1, 2)),
                 "q": q.mean(dim=1), "critic_grad_norm": critic_norm,
                 "actor_grad_norm": _member_norm(self._actor_grad_views)}
+
+    @staticmethod
+    def _filtered_cloning(batch: Batch, pi: torch.Tensor, q_demo: torch.Tensor,
+                          q_pi: torch.Tensor, weight: float) -> torch.Tensor:
+        """∂/∂π of weight · (1/k) Σ ‖π(s) − a‖² over the k demonstration rows of each member
+        whose demonstrated action the critic prefers, Q(s, a) > Q(s, π(s)) (the Q-filter of
+        Nair et al. 2018): the actor keeps what the demonstrations do better than it."""
+        keep = batch.demo * (q_demo > q_pi).to(pi.dtype)                     # (S, B)
+        k = batch.demo.sum(dim=1, keepdim=True).clamp(min=1.0)               # (S, 1)
+        return (2.0 * weight) * (keep / k).unsqueeze(-1) * (pi - batch.actions)
 
     def member(self, k: int) -> "DDPG":
         """Member ``k`` alone, as a one-member DDPG (a copy: networks, targets and Adam

@@ -8,7 +8,10 @@
   stream of starts) and keeps the transitions in a replay buffer; :meth:`Guided.sample`
   draws ``demo_share`` of every minibatch from it (DDPGfD, Vecerik et al. 2017, without
   prioritisation); :meth:`Guided.warm_start` clones the controller into the actor and then
-  fits the critic to the demonstrations by TD updates before training starts;
+  fits the critic to the demonstrations by TD updates before training starts; with
+  ``bc_weight`` > 0 the actor keeps cloning the demonstration rows of every minibatch where the
+  critic prefers the demonstrated action (the Q-filter of Nair et al. 2018,
+  ``DDPG.update(bc_weight=)``);
 * **guided exploration** — :meth:`Guided.explore`: with probability p(t) = explore ·
   (1 − t / explore_steps)⁺ per step and seed, the action taken is the controller's.
 
@@ -42,6 +45,7 @@ class Guided:
     explore_p: float
     explore_steps: int
     demo_share: float
+    bc_weight: float = 0.0
     demos: ReplayBuffer | None = field(default=None)
 
     @classmethod
@@ -50,7 +54,7 @@ class Guided:
 
         g = cfg.guidance
         return cls(build_guidance(cfg, gamma), g.shaping, g.explore, g.explore_steps,
-                   g.demo_share)
+                   g.demo_share, g.bc_weight)
 
     @property
     def potential(self):
@@ -86,7 +90,9 @@ class Guided:
                                           generator=gen))
         demo = self.demos.gather(torch.randint(0, len(self.demos),
                                                (self.demos.n_members, k), generator=gen))
-        return buffer.batch(torch.cat([own, demo], dim=1))
+        mask = torch.zeros(buffer.n_members, batch_size)
+        mask[:, batch_size - k:] = 1.0
+        return buffer.batch(torch.cat([own, demo], dim=1))._replace(demo=mask)
 
     def warm_start(self, agent: DDPG, steps: int, batch_size: int, seed: int) -> None:
         """Behaviour cloning of the controller into the actor, then as many TD updates of the

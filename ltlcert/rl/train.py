@@ -370,7 +370,8 @@ def _step(loop: _Loop, agent: DDPG, buffer: ReplayBuffer, env, rng: np.random.Ge
             log = u == 0 and loop.t % DIAGNOSTICS_EVERY == 0
             batch = (buffer.sample(dcfg.batch_size, gen) if guided is None
                      else guided.sample(buffer, dcfg.batch_size, gen))
-            m = agent.update(batch, metrics=log)
+            m = agent.update(batch, metrics=log,
+                             bc_weight=guided.bc_weight if guided is not None else 0.0)
             if log:
                 _record_diagnostics(loop, m, seed)
 

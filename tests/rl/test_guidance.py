@@ -367,3 +367,47 @@ def test_guidance_config_is_validated_and_absent_when_off():
                        ({"guidance.speed": 1}, "unknown key")]:
         with pytest.raises(ConfigError, match=match):
             load_config("experiments/example1.toml", bad)
+
+
+def test_filtered_cloning_gradient_against_autograd():
+    from ltlcert.rl.ddpg import DDPG, Batch
+
+    g = torch.Generator().manual_seed(0)
+    S, B = 2, 12
+    pi = torch.rand(S, B, 2, generator=g) * 2 - 1
+    a = torch.rand(S, B, 2, generator=g) * 2 - 1
+    demo = torch.zeros(S, B)
+    demo[:, 8:] = 1.0
+    q_demo, q_pi = torch.randn(S, B, generator=g), torch.randn(S, B, generator=g)
+    batch = Batch(None, a, None, None, None, None, demo=demo)
+    got = DDPG._filtered_cloning(batch, pi, q_demo, q_pi, 0.7)
+    x = pi.clone().requires_grad_(True)
+    keep = demo * (q_demo > q_pi)
+    loss = 0.7 * ((keep.unsqueeze(-1) * (x - a) ** 2).sum(dim=(1, 2)) / demo.sum(dim=1)).sum()
+    loss.backward()
+    torch.testing.assert_close(got, x.grad)
+    assert (got[:, :8] == 0).all()           # own transitions are never cloned
+
+
+def test_cloning_weight_zero_is_plain_ddpg_and_positive_pulls_to_the_demos():
+    from ltlcert.rl.ddpg import DDPG, Batch, DDPGConfig
+
+    def batch():
+        g = torch.Generator().manual_seed(1)
+        obs = torch.randn(2, 32, 5, generator=g)
+        demo = torch.zeros(2, 32)
+        demo[:, 16:] = 1.0
+        return Batch(obs, torch.full((2, 32, 2), 0.9), torch.ones(2, 32),
+                     torch.randn(2, 32, 5, generator=g), torch.zeros(2, 32), torch.zeros(2, 32),
+                     demo=demo)
+
+    plain, zero, pulled = (DDPG(5, 2, DDPGConfig(hidden=(8, 8)), n_members=2, seed=0)
+                           for _ in range(3))
+    for _ in range(50):
+        plain.update(batch()._replace(demo=None), metrics=False)
+        zero.update(batch(), metrics=False, bc_weight=0.0)
+        pulled.update(batch(), metrics=False, bc_weight=50.0)
+    assert torch.equal(plain._actors.params, zero._actors.params)
+    obs = batch().obs
+    gap = lambda agent: float((agent.act(obs) - 0.9).abs().mean())  # noqa: E731
+    assert gap(pulled) < gap(plain)
