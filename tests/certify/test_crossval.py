@@ -161,3 +161,40 @@ def test_time_scale_pays_the_distance_of_every_held_step(tmp_path):
     assert a["abstraction_p_star_mean"] > 0.5 and b["abstraction_p_star_mean"] == 0.0
     assert [m["ddpg_success"] for m in a["members"]] == [m["ddpg_success"]
                                                           for m in b["members"]]
+
+
+def test_a_guided_critic_is_compared_with_its_potential_added_back(tmp_path, monkeypatch):
+    """A critic trained with [guidance] shaping learns Q − Ψ; crossval adds Ψ back, so its
+    ranking is that of Q (proofs/theorem.md §6)."""
+    from ltlcert.rl import guidance as guidance_mod
+    from ltlcert.rl.guidance import build_guidance
+
+    monkeypatch.setenv("LTLCERT_CACHE", str(tmp_path / "cache"))
+    guidance_mod._MEMORY.clear()
+    run = tmp_path / "run"
+    assert main(["train", "experiments/example1.toml", "--method", "uniform", "--steps", "120",
+                 "--out", str(run), "--no-progress", "--set", "ddpg.hidden=[8,8]",
+                 "--set", "ddpg.learning_starts=50", "--set", "evaluation.n_initial=6",
+                 "--set", "guidance.shaping=2", "--set", "guidance.grid=[8,8,6]"]) == 0
+    seen = {}
+    real = crossval.__globals__["_spearman"]
+
+    def spy(a, b):
+        seen.setdefault("critic", []).append(np.asarray(a))
+        return real(a, b)
+
+    monkeypatch.setitem(crossval.__globals__, "_spearman", spy)
+    res = crossval(run, grid=(6, 6, 4), map_size=2, horizon=10, out_dir=tmp_path / "cv")
+    assert res["critic_plus_guidance"] is True
+    agent, meta = load_agent(run)
+    cfg = config_from_dict(meta["experiment"])
+    task = build_task(cfg)
+    states = initial_states(task.workspace, 6, cfg.evaluation.seed)
+    obs = np.concatenate([states[:, :2], np.cos(states[:, 2:]), np.sin(states[:, 2:]),
+                          np.eye(task.ldba.n_states)[np.zeros(6, int)], np.ones((6, 1))],
+                         1).astype(np.float32)
+    import torch
+
+    q = agent.value(torch.from_numpy(obs)[None]).numpy()[0]
+    psi = 2 * build_guidance(cfg, 0.99).potential(states, np.zeros(6, int), np.ones(6, int))
+    np.testing.assert_allclose(seen["critic"][0], q + psi, rtol=1e-6)
