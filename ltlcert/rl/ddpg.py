@@ -37,6 +37,10 @@ from ltlcert.rl.networks import BatchedMLP
 
 __all__ = ["DDPGConfig", "DDPG", "FlatAdam", "ExplorationNoise", "Batch", "MAX_HIDDEN"]
 
+#: Cloning targets are clipped to ±CLONE_LIMIT: the abstraction controller's controls are
+#: ±1, which a tanh actor reaches only as its pre-activation diverges, and a saturated tanh
+#: passes (almost) no gradient from the critic — a cloned actor would stop learning.
+CLONE_LIMIT = 0.9
 #: Widest hidden layer accepted: far above any useful size here (the DDPG paper's is 400),
 #: low enough that a typo like 100000000 is an error, not an out-of-memory crash.
 MAX_HIDDEN = 65536
@@ -376,12 +380,14 @@ class DDPG:
     @torch.inference_mode()
     def clone_step(self, obs: torch.Tensor, actions: torch.Tensor, lr: float = 1e-3) -> None:
         """One behaviour-cloning step of the actors: Adam (its own moments, learning rate
-        ``lr``) on (1/N) Σ ‖π(s) − a‖² over obs (S, N, obs_dim) and actions (S, N, act_dim)."""
+        ``lr``) on (1/N) Σ ‖π(s) − a‖² over obs (S, N, obs_dim) and actions (S, N, act_dim),
+        a clipped to ±:data:`CLONE_LIMIT`."""
         if getattr(self, "_clone_opt", None) is None:
             self._clone_opt = FlatAdam(self.actor, lr)
         cache: list[torch.Tensor] = []
         pi = self.actor.forward(obs, cache)
-        d_pre = (pi - actions) * (2.0 / obs.shape[1]) * (1.0 - pi * pi)   # through tanh
+        target = actions.clamp(-CLONE_LIMIT, CLONE_LIMIT)
+        d_pre = (pi - target) * (2.0 / obs.shape[1]) * (1.0 - pi * pi)   # through tanh
         self.actor.backward(cache, d_pre, self._actor_grad_views)
         self._clone_opt.step(self._actor_grad_views)
 
@@ -463,10 +469,12 @@ class DDPG:
                           q_pi: torch.Tensor, weight: float) -> torch.Tensor:
         """∂/∂π of weight · (1/k) Σ ‖π(s) − a‖² over the k demonstration rows of each member
         whose demonstrated action the critic prefers, Q(s, a) > Q(s, π(s)) (the Q-filter of
-        Nair et al. 2018): the actor keeps what the demonstrations do better than it."""
+        Nair et al. 2018): the actor keeps what the demonstrations do better than it; a
+        clipped to ±:data:`CLONE_LIMIT`."""
         keep = batch.demo * (q_demo > q_pi).to(pi.dtype)                     # (S, B)
         k = batch.demo.sum(dim=1, keepdim=True).clamp(min=1.0)               # (S, 1)
-        return (2.0 * weight) * (keep / k).unsqueeze(-1) * (pi - batch.actions)
+        target = batch.actions.clamp(-CLONE_LIMIT, CLONE_LIMIT)
+        return (2.0 * weight) * (keep / k).unsqueeze(-1) * (pi - target)
 
     def member(self, k: int) -> "DDPG":
         """Member ``k`` alone, as a one-member DDPG (a copy: networks, targets and Adam

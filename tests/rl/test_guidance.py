@@ -330,7 +330,7 @@ def test_warm_start_clones_the_controller():
     g.demos = collect_demonstrations(env, g.table, 2000, seed=0)
     agent = DDPG(env.obs_dim, 2, DDPGConfig(), n_members=2, seed=0)
     x = g.demos.data[:, :, :env.obs_dim]
-    a = g.demos.data[:, :, env.obs_dim:env.obs_dim + 2]
+    a = g.demos.data[:, :, env.obs_dim:env.obs_dim + 2].clamp(-0.9, 0.9)
     err = lambda: float(((agent.act(x) - a) ** 2).mean())  # noqa: E731
     before = err()
     g.warm_start(agent, 400, 64, seed=0)
@@ -383,7 +383,9 @@ def test_filtered_cloning_gradient_against_autograd():
     got = DDPG._filtered_cloning(batch, pi, q_demo, q_pi, 0.7)
     x = pi.clone().requires_grad_(True)
     keep = demo * (q_demo > q_pi)
-    loss = 0.7 * ((keep.unsqueeze(-1) * (x - a) ** 2).sum(dim=(1, 2)) / demo.sum(dim=1)).sum()
+    target = a.clamp(-0.9, 0.9)
+    loss = 0.7 * ((keep.unsqueeze(-1) * (x - target) ** 2).sum(dim=(1, 2))
+                  / demo.sum(dim=1)).sum()
     loss.backward()
     torch.testing.assert_close(got, x.grad)
     assert (got[:, :8] == 0).all()           # own transitions are never cloned
