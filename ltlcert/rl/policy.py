@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +34,8 @@ from ltlcert.errors import ConfigError
 from ltlcert.outputs import atomic_file, atomic_write_text
 from ltlcert.rl.ddpg import DDPG, DDPGConfig
 
-__all__ = ["export_policy", "load_policy", "policy_arrays", "is_exported", "POLICY_FILE"]
+__all__ = ["export_policy", "load_policy", "policy_arrays", "is_exported", "read_policy_arrays",
+           "POLICY_FILE", "MAX_POLICY_BYTES"]
 
 POLICY_FILE = "policy.npz"
 _NETS = ("actor", "critic")
@@ -58,9 +61,8 @@ def is_exported(agent: DDPG, meta: dict[str, Any], out_dir: str | os.PathLike) -
     try:
         if json.loads((out / "config.json").read_text()) != meta:
             return False
-        with np.load(out / POLICY_FILE, allow_pickle=False) as z:
-            stored = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError):
+        stored = read_policy_arrays(out / POLICY_FILE)
+    except (OSError, ValueError):      # ConfigError is a ValueError
         return False
     arrays = policy_arrays(agent)
     return stored.keys() == arrays.keys() and all(
@@ -80,17 +82,65 @@ def export_policy(agent: DDPG, meta: dict[str, Any], out_dir: str | os.PathLike)
     return out
 
 
+#: Most bytes the arrays of one policy.npz may hold once decompressed (the committed ones
+#: hold a few hundred kB; the paper's networks of 3 seeds are about 2 MB).
+MAX_POLICY_BYTES = 256 << 20
+_NAME = re.compile(r"(actor|critic)_[wb][0-9]{1,3}\.npy")
+
+
+def read_policy_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The arrays of a policy.npz, each member checked from its header *before* it is
+    decompressed: a name ``actor_w0``…, dtype float32 (complex, bool and integer weights
+    are refused, not cast), 3 dimensions, and all together at most
+    :data:`MAX_POLICY_BYTES`; then finite values. ConfigError naming the file and member
+    for anything else (not a zip, a bare .npy, a damaged member, a pickle)."""
+    path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = zf.infolist()
+            total = sum(i.file_size for i in infos)
+            if total > MAX_POLICY_BYTES:
+                raise ConfigError(f"{path}: its members hold {total} bytes decompressed, more "
+                                  f"than the {MAX_POLICY_BYTES >> 20} MiB a policy may")
+            return {info.filename[:-4]: _member(zf, info, path) for info in infos}
+    except ConfigError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+        raise ConfigError(f"{path}: not a readable policy file ({type(e).__name__}: "
+                          f"{str(e).splitlines()[0] if str(e) else ''})") from None
+
+
+def _member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path) -> np.ndarray:
+    where = f"{path}: member {info.filename!r}"
+    if not _NAME.fullmatch(info.filename):
+        raise ConfigError(f"{where}: not an array of a policy (actor_w0.npy, critic_b1.npy, …)")
+    with zf.open(info) as fh:
+        version = np.lib.format.read_magic(fh)
+        readers = {(1, 0): np.lib.format.read_array_header_1_0,
+                   (2, 0): np.lib.format.read_array_header_2_0}
+        if version not in readers:
+            raise ConfigError(f"{where}: .npy format version {version} is not read")
+        shape, fortran, dtype = readers[version](fh)     # the header only: bounded, no data
+        if dtype != np.dtype("<f4") or len(shape) != 3:
+            raise ConfigError(f"{where}: {dtype} of shape {shape}; a layer is float32 of "
+                              f"shape (members, in, out)")
+        if int(np.prod(shape)) * 4 > MAX_POLICY_BYTES:
+            raise ConfigError(f"{where}: shape {shape} is too large")
+        data = fh.read(int(np.prod(shape)) * 4 + 1)
+    if len(data) != int(np.prod(shape)) * 4:
+        raise ConfigError(f"{where}: {len(data)} bytes of data for shape {shape}")
+    array = np.frombuffer(data, dtype="<f4").reshape(shape, order="F" if fortran else "C")
+    if not np.isfinite(array).all():
+        raise ConfigError(f"{where}: weights that are not finite")
+    return array.astype(np.float32)     # native order, writable
+
+
 def load_policy(policy_dir: str | os.PathLike, meta: dict[str, Any]) -> DDPG:
     """The agent of ``policy_dir/policy.npz`` under the run's ``meta`` (its config.json).
 
     Raises ConfigError naming the file when it is unreadable or does not fit the config."""
     path = Path(policy_dir) / POLICY_FILE
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-        raise ConfigError(f"{path}: not a readable policy file ({type(e).__name__}: {e})"
-                          ) from e
+    arrays = read_policy_arrays(path)
     try:
         dcfg = DDPGConfig.from_dict(meta["ddpg"])
     except ConfigError as e:
@@ -104,7 +154,7 @@ def load_policy(policy_dir: str | os.PathLike, meta: dict[str, Any]) -> DDPG:
                 net = getattr(agent, name)
                 for layer, (w, b) in enumerate(zip(net.weights, net.biases)):
                     for dst, key in ((w, f"{name}_w{layer}"), (b, f"{name}_b{layer}")):
-                        src = torch.from_numpy(np.asarray(arrays[key], dtype=np.float32))
+                        src = torch.from_numpy(arrays[key])
                         if tuple(src.shape) != tuple(dst.shape):
                             raise ValueError(f"{key} has shape {tuple(src.shape)}, the "
                                              f"config needs {tuple(dst.shape)}")
