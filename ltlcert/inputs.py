@@ -78,8 +78,9 @@ def decode_utf8(data: bytes, error: ErrorFactory) -> str:
 
 def read_json(path: str | os.PathLike, limit: int = MAX_JSON_BYTES,
               error: ErrorFactory | None = None, what: str = "the file") -> Any:
-    """The JSON value of ``path``: size cap, UTF-8, nesting at most :data:`MAX_DEPTH`, and
-    strict numbers (``NaN``/``Infinity`` are not JSON and are refused)."""
+    """The JSON value of ``path``: size cap, UTF-8, nesting at most :data:`MAX_DEPTH`.
+    ``NaN`` and ``Infinity`` are read (Python's json writes them: an audit's undefined
+    ratio, the spread of one seed), so a reader checks its numbers' ranges itself."""
     return loads_json(read_text(path, limit, error, what), _factory(path, error))
 
 
@@ -87,15 +88,11 @@ def loads_json(text: str, error: ErrorFactory) -> Any:
     """``json.loads`` with the checks of :func:`read_json`."""
     check_depth(text, error)
     try:
-        return json.loads(text, parse_constant=_no_constant)
-    except ValueError as e:      # JSONDecodeError, and the constants refused below
+        return json.loads(text)
+    except ValueError as e:      # JSONDecodeError
         raise error(f"not valid JSON ({_one_line(e)})") from None
     except RecursionError:       # the depth scan is exact for JSON; kept as a backstop
         raise error(f"nested more than {MAX_DEPTH} deep") from None
-
-
-def _no_constant(name: str) -> float:
-    raise ValueError(f"{name} is not a JSON number")
 
 
 #: JSON and TOML string literals (and TOML comments): brackets inside them do not nest.

@@ -102,10 +102,10 @@ def test_nesting_is_bounded_before_parsing(tmp_path):
     assert parse_override("x=" + "[" * 5000)[1] == "[" * 5000    # not TOML: kept as text
 
 
-def test_json_reader_refuses_nan_and_bad_utf8(tmp_path):
+def test_json_reader_names_the_file_and_byte(tmp_path):
     p = tmp_path / "x.json"
-    p.write_text('{"rate": NaN}')
-    with pytest.raises(ConfigError, match="x.json: not valid JSON .*NaN is not a JSON number"):
+    p.write_text('{"rate": NaN, "n": [1, 2')        # NaN: as Python's json writes it
+    with pytest.raises(ConfigError, match="x.json: not valid JSON .Expecting"):
         read_json(p)
     p.write_bytes(b'{"a": "\xff"}')
     with pytest.raises(ConfigError, match="x.json: not a UTF-8 text file .byte 7"):

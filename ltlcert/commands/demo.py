@@ -2,8 +2,9 @@
 
     ltlcert demo [--archive DIR] [--out DIR] [--configs CFG ...]
 
-Loads every committed policy of the reproduction's archive (experiments/results/archive),
-simulates each seed again from the 30 fixed initial states of its config, checks that every
+Verifies the reproduction's archive (experiments/results/archive) against its SHA256SUMS
+manifest (a changed, missing, unlisted or symlinked file is an error naming it), loads every
+committed policy, simulates each seed again from the 30 fixed initial states of its config, checks that every
 state's outcome equals the committed record (an error if not: the committed numbers would not
 be what the policies do), prints Table 1 from these simulations beside the paper's numbers,
 and draws Figure 1 (trajectories from the paper's start points) into --out
@@ -58,7 +59,13 @@ def _run(args) -> int:
 
     if args.jobs < 1:
         raise ConfigError(f"--jobs must be ≥ 1, got {args.jobs}")
+    from ltlcert.reproduce.manifest import MANIFEST_NAME, verify_archive
+
     archive = _archive(args.archive)
+    if not (archive / "jobs").is_dir():
+        raise ConfigError(f"{archive}: no committed evaluation records (no jobs/); is this "
+                          f"the archive of a reproduction?")
+    print(f"{archive}: {verify_archive(archive)} files match {MANIFEST_NAME}")
     seeds = recheck(archive, "eval", args.configs, jobs=args.jobs)
     if not seeds:
         raise ConfigError(f"{archive}: no committed policy with an evaluation record")
@@ -112,6 +119,6 @@ def _recheck_summary(seeds) -> str:
 
 
 def _config_data(archive: Path, run: str) -> dict:
-    import json
+    from ltlcert.inputs import read_json
 
-    return json.loads((archive / "runs" / run / "config.json").read_text())["experiment"]
+    return read_json(archive / "runs" / run / "config.json")["experiment"]

@@ -13,11 +13,18 @@ EPYCs), and a closed loop of 600 steps can turn a last-bit difference into a dif
 accepting step. So a record is held to equality only where this machine's CPU model is the
 one its run was trained and evaluated on (the training job's ``cpu``); elsewhere the
 differing states are counted and reported, not raised.
+
+The archive is verified against its manifest first (:mod:`ltlcert.reproduce.manifest`), and
+every record is checked before it is used: a JSON object whose ``run`` is one plain name of
+the archive's ``runs/`` (never a path that leaves the archive), nonnegative integer
+``member``, ``seed`` and ``horizon``, and for each of its ``sets`` (at most
+:data:`MAX_RECORD_STATES` states) a list of that many integers per outcome; a ConfigError
+names the file and the field otherwise.
 """
 
 from __future__ import annotations
 
-import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -65,20 +72,88 @@ def committed_records(archive: Path, configs: Iterable[str] | None = None
         stem, method = path.parts[-4], path.parts[-3]
         if method not in METHODS or (wanted is not None and stem not in wanted):
             continue
-        res = json.loads(path.read_text())
+        res = _read_record(path, Path(archive))
         if "run" in res:
-            out.append((stem, method, res))
+            out.append((stem, method, _check_evaluation(res, path, Path(archive))))
     out.sort(key=lambda t: (t[0], METHODS.index(t[1]), t[2]["seed"]))
     return out
+
+
+#: Most states a committed record may hold per set (the paper's sets have 30 and 1,000),
+#: and the longest horizon re-simulated (the paper's is 600 steps): a record is simulated
+#: again, so these bound the time a record can ask for.
+MAX_RECORD_STATES = 10_000
+MAX_HORIZON = 10_000
+#: A run's directory name: one plain path component (no "/", no "..", not absolute).
+_RUN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
+_OUTCOMES = ("success", "first_accept", "trapped", "final_q")
+
+
+def _read_record(path: Path, archive: Path) -> dict[str, Any]:
+    from ltlcert.inputs import read_json
+
+    res = read_json(path, error=lambda m: ConfigError(f"{path.relative_to(archive)}: {m}"))
+    if not isinstance(res, dict):
+        raise ConfigError(f"{path.relative_to(archive)}: a record is a JSON object, got "
+                          f"{type(res).__name__}")
+    return res
+
+
+def _check_run_name(res: dict[str, Any], where: str) -> str:
+    run = res["run"]
+    if not isinstance(run, str) or not _RUN_NAME.fullmatch(run):
+        raise ConfigError(f"{where}: 'run' must name a directory of the archive's runs/ "
+                          f"(one plain name, no '/' or '..'), got {run!r}")
+    return run
+
+
+def _nonnegative_int(res: dict[str, Any], key: str, where: str) -> int:
+    value = res.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ConfigError(f"{where}: {key!r} must be a nonnegative integer, got {value!r}")
+    return value
+
+
+def _check_evaluation(res: dict[str, Any], path: Path, archive: Path) -> dict[str, Any]:
+    """``res`` if it is a well-formed evaluation record (module docstring), else
+    ConfigError naming the file and the field."""
+    where = str(path.relative_to(archive))
+    _check_run_name(res, where)
+    for key in ("member", "seed", "horizon"):
+        _nonnegative_int(res, key, where)
+    if not 0 < res["horizon"] <= MAX_HORIZON:
+        raise ConfigError(f"{where}: 'horizon' must be 1..{MAX_HORIZON}, got {res['horizon']}")
+    sets = res.get("sets")
+    if not isinstance(sets, dict) or not sets:
+        raise ConfigError(f"{where}: 'sets' must map set names to [states, state seed], got "
+                          f"{sets!r}")
+    for name, spec in sets.items():
+        ok = isinstance(spec, list) and len(spec) == 2 and all(
+            isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in spec)
+        if not ok or not 0 < spec[0] <= MAX_RECORD_STATES:
+            raise ConfigError(f"{where}: sets.{name} must be [states (1..{MAX_RECORD_STATES}),"
+                              f" state seed], got {spec!r}")
+        rec = res.get(name)
+        if not isinstance(rec, dict) or not rec or any(
+                k not in _OUTCOMES or not isinstance(v, list) or len(v) != spec[0]
+                or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+                for k, v in rec.items()):
+            raise ConfigError(f"{where}: {name!r} must hold {spec[0]} integers for each of "
+                              f"{', '.join(_OUTCOMES)}")
+    return res
 
 
 def record_cpus(archive: Path) -> dict[str, str]:
     """{run name: CPU model its training job ran on} from the archive's training records."""
     out = {}
     for path in Path(archive).glob("jobs/train/*/*/s*/result.json"):
-        res = json.loads(path.read_text())
+        res = _read_record(path, Path(archive))
         if "run" in res and res.get("cpu"):
-            out[res["run"]] = res["cpu"]
+            cpu = res["cpu"]
+            if not isinstance(cpu, str):
+                raise ConfigError(f"{path.relative_to(archive)}: 'cpu' must be a string, got "
+                                  f"{cpu!r}")
+            out[_check_run_name(res, str(path.relative_to(archive)))] = cpu
     return out
 
 
@@ -95,14 +170,22 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
     seeds in that many spawned processes of one torch thread each (the records' own setting);
     the comparison is the same."""
     from ltlcert.outputs import cpu_model
+    from ltlcert.reproduce.manifest import verify_archive
 
     archive = Path(archive)
+    if (archive / "jobs").is_dir():
+        verify_archive(archive)      # every record, CPU model included, as committed
     here, made_on = cpu or cpu_model(), record_cpus(archive)
     records = committed_records(archive, configs)
     runs: dict[str, list[tuple]] = {}
-    for _, _, res in records:
+    for stem, method, res in records:
+        if set_name not in res["sets"]:
+            raise ConfigError(f"evaluate/{stem}/{method}/s{res['seed']}: the record has no "
+                              f"set {set_name!r} (it has {', '.join(res['sets'])})")
         runs.setdefault(res["run"], []).append(
             (int(res["member"]), int(res["seed"]), res["sets"][set_name], int(res["horizon"])))
+    for run, members in runs.items():      # before any simulation: a bad one fails fast
+        _check_members(archive, run, [m[0] for m in members])
     tasks = [(str(archive), run, members, starts) for run, members in runs.items()]
     if jobs > 1 and len(tasks) > 1:
         import multiprocessing
@@ -125,6 +208,20 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
                                  int(sum(again["success"])), len(again["success"]), traces,
                                  record_cpu, exact, differing))
     return out
+
+
+def _check_members(archive: Path, run: str, members: list[int]) -> None:
+    """ConfigError unless ``runs/<run>/config.json`` is there and has every member."""
+    from ltlcert.inputs import read_json
+
+    path = archive / "runs" / run / "config.json"
+    meta = read_json(path, error=lambda m: ConfigError(f"runs/{run}/config.json: {m}"))
+    n = meta.get("n_seeds") if isinstance(meta, dict) else None
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"runs/{run}/config.json: 'n_seeds' must be a positive integer, got "
+                          f"{n!r}")
+    if max(members) >= n:
+        raise ConfigError(f"runs/{run}: a record names member {max(members)}, the run has {n}")
 
 
 def _one_thread() -> None:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from ltlcert.cli import main
+from ltlcert.reproduce.manifest import write_manifest
 from ltlcert.rl.train import load_agent
 
 PLAN = ["--configs", "example1", "--seeds", "2", "--batch-seeds", "2", "--steps", "300",
@@ -156,6 +157,7 @@ def _tampered_archive(reproduction, tmp_path):
     rec = json.loads(path.read_text())
     rec["eval"]["first_accept"][3] += 1 if rec["eval"]["first_accept"][3] >= 0 else 7
     path.write_text(json.dumps(rec))
+    write_manifest(archive)      # as if committed so: what re-simulation must catch
     return archive
 
 
@@ -177,6 +179,7 @@ def test_a_record_made_on_another_cpu_is_compared_not_held_to_equality(reproduct
     job = json.loads(train.read_text())
     job["cpu"] = "Some Other CPU"
     train.write_text(json.dumps(job))
+    write_manifest(archive)
     capsys.readouterr()
     assert main(["demo", "--archive", str(archive), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
@@ -217,6 +220,7 @@ def test_a_retrain_under_way_leaves_the_archived_policy(reproduction, tmp_path):
     _report_only(work, out)
     assert {p.name: p.read_bytes() for p in dst.iterdir()} == before
     shutil.rmtree(dst)                                  # records without their policy
+    write_manifest(out / "archive")
     _report_only(work, out)
     assert not dst.exists()
 
@@ -235,6 +239,7 @@ def test_an_archived_policy_that_is_not_the_final_checkpoint_is_exported_again(
         stale.actor.weights[0].add_(1.0)
     export_policy(stale, meta, dst)
     (dst / "progress.csv").write_text("stale\n")
+    write_manifest(out / "archive")
     final, _ = load_agent(run)
     assert not is_exported(final, meta, dst)
     _report_only(work, out)
@@ -268,5 +273,7 @@ def test_archived_job_files_are_in_the_record_layout_whatever_the_work_dir_holds
     data = json.loads(rec.read_text())
     data["eval"]["success"][0] = 1 - data["eval"]["success"][0]
     rec.write_text(json.dumps(data, indent=1))
-    assert export_archive(jobs, work, copy, {j.id for j in jobs}) == [copy / rel]
+    # the changed record, and the manifest regenerated after it
+    assert export_archive(jobs, work, copy, {j.id for j in jobs}) == [copy / rel,
+                                                                      copy / "SHA256SUMS"]
     assert (copy / rel).read_text() == dumps_record(data) + "\n"
