@@ -21,7 +21,6 @@ that the two are equal.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -37,20 +36,46 @@ _METHODS = ("fixed", "uniform")
 def load_summary(path: str | Path) -> dict[str, Any]:
     """The per-config entries of a ``summary.json`` (a file or the report directory holding
     one). ConfigError naming the file when it is missing, not JSON, or not a summary."""
+    from ltlcert.inputs import read_json
+
     p = Path(path)
     if p.is_dir():
         p = p / "summary.json"
-    try:
-        data = json.loads(p.read_text())
-    except OSError as e:
-        raise ConfigError(f"{p}: cannot read ({e.strerror or e})") from e
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise ConfigError(f"{p}: not JSON ({e})") from e
+    data = read_json(p)
     schema = data.get("schema", "") if isinstance(data, dict) else ""
     if not str(schema).startswith("ltlcert.summary/"):
         raise ConfigError(f"{p}: not a summary.json of ltlcert reproduce (schema "
                           f"{schema!r}, expected 'ltlcert.summary/…')")
-    return {k: v for k, v in data.items() if k != "schema"}
+    out = {k: v for k, v in data.items() if k != "schema"}
+    for stem, entry in out.items():
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{p}: {stem!r} must be an object of methods, got "
+                              f"{type(entry).__name__}")
+        for method in _METHODS:
+            if entry.get(method) is not None:
+                _check_entry(entry[method], f"{p}: {stem}.{method}")
+    return out
+
+
+def _check_entry(entry: Any, where: str) -> None:
+    """ConfigError (naming ``where`` and the field) unless the fields compare reads are
+    sound: rates in [0, 1] (finite), counts nonnegative integers, successes ≤ trials."""
+    if not isinstance(entry, dict):
+        raise ConfigError(f"{where}: must be an object, got {type(entry).__name__}")
+    rates = entry.get("success_per_seed", [])
+    if not isinstance(rates, list) or not all(
+            isinstance(r, (int, float)) and not isinstance(r, bool) and 0.0 <= r <= 1.0
+            for r in rates):     # NaN fails 0 <= r
+        raise ConfigError(f"{where}.success_per_seed: must be a list of rates in [0, 1], got "
+                          f"{rates!r}")
+    k, n = entry.get("success_1000_successes"), entry.get("success_1000_trials")
+    for key, value in (("success_1000_successes", k), ("success_1000_trials", n)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or value < 0):
+            raise ConfigError(f"{where}.{key}: must be a nonnegative integer, got {value!r}")
+    if (k is None) != (n is None) or (k is not None and k > n):
+        raise ConfigError(f"{where}: success_1000_successes {k!r} and success_1000_trials "
+                          f"{n!r} must both be given, successes ≤ trials")
 
 
 def _rates(entry: Mapping[str, Any] | None) -> list[float]:

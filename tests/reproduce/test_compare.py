@@ -78,8 +78,42 @@ def test_cli_writes_both_files_and_names_bad_input(tmp_path, capsys):
     (tmp_path / "junk.json").write_text("{")
     (tmp_path / "other.json").write_text('{"schema": "ltlcert.audit/1"}')
     for bad, message in ((tmp_path / "missing.json", "cannot read"),
-                         (tmp_path / "junk.json", "not JSON"),
+                         (tmp_path / "junk.json", "not valid JSON"),
                          (tmp_path / "other.json", "not a summary.json")):
         assert main(["compare", str(a), str(bad)]) == 2
         err = capsys.readouterr().err
         assert message in err and str(bad) in err and "Traceback" not in err
+
+
+# -- issue 29, item 11: malformed summaries are one line naming the field, never a traceback
+@pytest.mark.parametrize("entry, message", [
+    ({"success_per_seed": ["x"]}, "example1.uniform.success_per_seed: must be a list of rates"),
+    ({"success_per_seed": [None]}, "success_per_seed: must be a list of rates"),
+    ({"success_per_seed": [1.5]}, "success_per_seed: must be a list of rates"),
+    ({"success_per_seed": [-3]}, "success_per_seed: must be a list of rates"),
+    ({"success_per_seed": "0.5"}, "success_per_seed: must be a list of rates"),
+    ({"success_per_seed": [0.5], "success_1000_successes": 9, "success_1000_trials": 5},
+     "successes ≤ trials"),
+    ({"success_per_seed": [0.5], "success_1000_successes": "9", "success_1000_trials": 50},
+     "success_1000_successes: must be a nonnegative integer"),
+    ([0.5], "example1.uniform: must be an object, got list"),
+])
+def test_malformed_summary_entries_are_refused(tmp_path, capsys, entry, message):
+    good = _summary(tmp_path / "a.json", example1={"uniform": _entry([0.1, 0.2])})
+    bad = _summary(tmp_path / "b.json", example1={"uniform": entry})
+    assert main(["compare", str(good), str(bad)]) == 2     # a traceback before the fix
+    err = capsys.readouterr().err
+    assert message in err and "b.json" in err and len(err.splitlines()) == 1, err
+
+
+def test_nan_rates_and_list_entries_are_refused(tmp_path, capsys):
+    good = _summary(tmp_path / "a.json", example1={"uniform": _entry([0.1, 0.2])})
+    nan = tmp_path / "nan.json"
+    nan.write_text('{"schema": "ltlcert.summary/1", "example1": {"uniform": '
+                   '{"success_per_seed": [NaN, 0.5]}}}')
+    listed = _summary(tmp_path / "l.json", example1=[{"uniform": _entry([0.1])}])
+    for bad, message in ((nan, "success_per_seed: must be a list of rates"), (listed, "'example1' must be an "
+                                                                    "object of methods")):
+        assert main(["compare", str(good), str(bad)]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.splitlines()) == 1, err
