@@ -52,6 +52,12 @@ def env_settings(task: Task | None, config: Any, **given: Any) -> tuple[Task, di
     (neither: example 1); ``given`` values that are not None override the config's."""
     if task is not None and config is not None:
         raise EnvError("pass task= or config=, not both")
+    if task is not None and not isinstance(task, Task):
+        raise EnvError(f"task= must be a Task (ltlcert.envs.task.make_task), got "
+                       f"{type(task).__name__}")
+    flag = given.get("end_on_acceptance")
+    if flag is not None and not isinstance(flag, (bool, np.bool_)):
+        raise EnvError(f"end_on_acceptance must be True or False, got {flag!r}")
     if config is None:
         base = dict(_DEFAULTS)
         task = example1_task() if task is None else task
@@ -119,7 +125,8 @@ class LtlcertCarEnv(gymnasium.Env):
     given. ``info`` after a step: ``accepting`` (an accepting edge was taken), ``q``, ``v``,
     ``label``, ``marked``, ``trap``, ``round`` (an acceptance round was completed),
     ``regress`` (a regression edge), ``distance``. All randomness comes from
-    ``self.np_random`` (seeded by ``reset(seed=...)``).
+    ``self.np_random`` (seeded by ``reset(seed=...)``). ``step`` before ``reset`` or after
+    the episode ended raises ``EnvError`` (call ``reset()``).
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1 / DT)}
@@ -160,11 +167,17 @@ class LtlcertCarEnv(gymnasium.Env):
         else:
             q = int(Q_INIT_STRATEGIES[self.q_init](self.task, rng.random(1))[0])
         obs = self._env.reset(states=state, q=q)
+        self._ended = False
         return obs[0], {"q": q, "v": int(self._env.v[0])}
 
     def step(self, action):
         a = as_action_array(action, (2,)).reshape(1, 2)
+        if getattr(self, "_ended", True):
+            # gymnasium leaves a step after the end undefined; this env had kept paying r_g
+            raise EnvError("the episode has ended (terminated or truncated) or was never "
+                           "started: call reset() before step()")
         obs, r, term, trunc, info = self._env.step(a)
+        self._ended = bool(term[0] or trunc[0])
         out = {k: info[k][0].item() for k in _INFO_KEYS}
         if "discount" in info:   # reward_kind "potential": the transition's discount Γ
             out["discount"] = float(info["discount"][0])
@@ -210,7 +223,9 @@ class LtlcertCarVectorEnv(VectorEnv):
     ``round``, ``regress``, ``distance`` ((N,) arrays, each with an all-True ``_key`` mask)
     describe the transition just taken; ``q``/``v`` after ``reset`` the starts.
     ``reset(seed=s)`` restarts every stream; ``reset()`` moves every car to its next
-    episode (the first reset without a seed draws one from ``self.np_random``).
+    episode (the first reset without a seed draws one from ``self.np_random``). A list of
+    per-car seeds (which gymnasium's API allows) is refused with ``EnvError``: the cars'
+    streams derive from one seed.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": round(1 / DT),
@@ -235,7 +250,13 @@ class LtlcertCarVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._seeded = False
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        if isinstance(seed, (list, tuple)):
+            raise EnvError(f"LtlcertCarVectorEnv.reset(seed=...) takes one int: every car's "
+                           f"starts come from streams (seed, car, episode) of one seed, so a "
+                           f"list of {len(seed)} per-car seeds cannot be honoured")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+            raise EnvError(f"seed must be an int or None, got {seed!r}")
         super().reset(seed=seed)
         if options:
             raise EnvError(f"LtlcertCarVectorEnv.reset takes no options, got "

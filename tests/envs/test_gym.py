@@ -107,3 +107,38 @@ def test_bad_reset_options_are_env_errors(hand, options, message):
     env = LtlcertCarEnv(hand_task(hand, "ex1"))
     with pytest.raises(EnvError, match=message):
         env.reset(seed=0, options=options)
+
+
+# -- issue 29, item 12: bad arguments are EnvError, and an ended episode needs a reset -------
+def test_a_task_that_is_not_a_task_is_refused():
+    with pytest.raises(EnvError, match=r"task= must be a Task .*, got object"):
+        gymnasium.make(ENV_ID, task=object())              # AttributeError before the fix
+
+
+@pytest.mark.parametrize("flag", ["yes", 1, None.__class__])
+def test_end_on_acceptance_must_be_a_bool(flag):
+    with pytest.raises(EnvError, match="end_on_acceptance must be True or False"):
+        LtlcertCarEnv(end_on_acceptance=flag)              # "yes" was accepted
+
+
+def test_step_after_the_end_needs_a_reset():
+    env = LtlcertCarEnv(max_steps=3)
+    with pytest.raises(EnvError, match="call reset"):
+        env.step(np.zeros(2, np.float32))                   # never started
+    env.reset(seed=0, options={"state": [0.0, 0.0, 0.0], "q": 2})   # the accepting sink
+    _, r, term, trunc, _ = env.step(np.zeros(2, np.float32))
+    assert term and r == 50.0
+    with pytest.raises(EnvError, match="the episode has ended"):
+        env.step(np.zeros(2, np.float32))        # kept paying r_g = 50 before the fix
+    env.reset(seed=0)
+    env.step(np.zeros(2, np.float32))
+
+
+def test_vector_env_refuses_per_car_seeds_with_one_line():
+    venv = gymnasium.make_vec(ENV_ID, num_envs=4, vectorization_mode="vector_entry_point")
+    with pytest.raises(EnvError, match="takes one int"):
+        venv.reset(seed=[0, 1, 2, 3])           # a gymnasium error deep in seeding before
+    with pytest.raises(EnvError, match="seed must be an int"):
+        venv.reset(seed="0")
+    obs, _ = venv.reset(seed=3)
+    assert obs.shape[0] == 4
