@@ -21,6 +21,7 @@ __all__ = [
     "ArchiveMismatchError",
     "DirectoryLockedError",
     "SoundnessError",
+    "BackendError",
 ]
 
 
@@ -136,3 +137,9 @@ class DirectoryLockedError(LtlcertError):
 class SoundnessError(LtlcertError, RuntimeError):
     """A certificate claims a start state from which the controller fails in simulation:
     a bug in the bounds of ``ltlcert.verify``, never a statistic (``ltlcert certify``)."""
+
+
+class BackendError(LtlcertError, RuntimeError):
+    """The machinery that runs jobs could not start: a Ray instance that does not come up
+    (e.g. under a memory cap), a process pool that cannot be created. The message is one line
+    naming the backend and the first line of the cause."""

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
-from ltlcert.errors import ConfigError
+from ltlcert.errors import BackendError, ConfigError
 from ltlcert.outputs import atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job, topological
 
@@ -154,8 +154,13 @@ class _Ray:
             local = address is None
             # No runtime_env: execute() limits the threads itself, and a runtime
             # environment would add an agent round trip to every worker start.
-            ray.init(address=address, num_cpus=n_jobs if local else None,
-                     include_dashboard=False, log_to_driver=False)
+            try:
+                ray.init(address=address, num_cpus=n_jobs if local else None,
+                         include_dashboard=False, log_to_driver=False)
+            except Exception as e:  # noqa: BLE001 — Ray raises many types; one line for all
+                raise BackendError(f"--backend ray: Ray could not start "
+                                   f"({'a local instance' if local else address}): "
+                                   f"{_first_line(e)}") from None
             self.started = True
         self.remote = ray.remote(num_cpus=1, max_retries=0)(execute)
 
@@ -175,6 +180,11 @@ class _Ray:
     def close(self) -> None:
         if self.started:
             self.ray.shutdown()
+
+
+def _first_line(e: BaseException) -> str:
+    lines = [line for line in str(e).splitlines() if line.strip()]
+    return f"{type(e).__name__}: {lines[0].strip() if lines else ''}"
 
 
 def make_backend(name: str, n_jobs: int, address: str | None = None):
