@@ -464,7 +464,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     key, value = (s.strip() for s in text.split("=", 1))
     try:
         return key, tomllib.loads(f"v = {value}")["v"]
-    except (tomllib.TOMLDecodeError, RecursionError):    # a deep [[[…]]] is no TOML value
+    except (ValueError, RecursionError):    # not TOML (a deep [[[…]]], 4,300+ digits)
         return key, value
 
 
@@ -493,7 +493,7 @@ def load_config(path: str | os.PathLike, overrides: Mapping[str, Any] | None = N
     check_depth(text, fail)
     try:
         data = json.loads(text) if p.suffix == ".json" else tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as e:
+    except (ValueError, RecursionError) as e:   # decode errors; int() of 4,300+ digits
         raise ConfigError(f"{p}: not valid {'JSON' if p.suffix == '.json' else 'TOML'}: {e}"
                           ) from e
     _check_table(data, "the config (its top level)", str(p))   # overrides index into it

@@ -40,6 +40,7 @@ from typing import Container, Sequence
 from ltlcert.outputs import atomic_file, atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job
 from ltlcert.reproduce.manifest import verify_archive, write_manifest
+from ltlcert.reproduce.records import check_job_files
 from ltlcert.reproduce.runner import job_dir
 
 __all__ = ["export_archive", "import_archive", "DIAGNOSTICS_STRIDE", "ARCHIVE_NAME"]
@@ -158,7 +159,8 @@ def import_archive(archive: Path, work: Path) -> int:
     """Lay the archive's jobs and runs into ``work`` where ``work`` has none of its own;
     returns the number of jobs imported. The archive is verified against its manifest
     first (:func:`~ltlcert.reproduce.manifest.verify_archive`: no symlinks, no file changed,
-    missing or unlisted), so nothing from outside it, and nothing edited, reaches ``work``."""
+    missing or unlisted), so nothing from outside it, and nothing edited, reaches ``work``;
+    each job's files are checked as records (:mod:`ltlcert.reproduce.records`)."""
     archive, work = Path(archive), Path(work)
     if not (archive / "jobs").is_dir():
         return 0
@@ -169,6 +171,7 @@ def import_archive(archive: Path, work: Path) -> int:
         target = work / "jobs" / rel
         if (target / "done.json").exists():
             continue
+        check_job_files(marker.parent, archive)     # well formed, before any report reads it
         for name in _JOB_FILES:
             _copy_if_changed(marker.parent / name, target / name)
         n += 1

@@ -16,15 +16,13 @@ differing states are counted and reported, not raised.
 
 The archive is verified against its manifest first (:mod:`ltlcert.reproduce.manifest`), and
 every record is checked before it is used: a JSON object whose ``run`` is one plain name of
-the archive's ``runs/`` (never a path that leaves the archive), nonnegative integer
-``member``, ``seed`` and ``horizon``, and for each of its ``sets`` (at most
-:data:`MAX_RECORD_STATES` states) a list of that many integers per outcome; a ConfigError
-names the file and the field otherwise.
+the archive's ``runs/`` (never a path that leaves the archive), and the fields of
+:func:`ltlcert.reproduce.records.check_evaluation`; a ConfigError names the file and the
+field otherwise.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -33,6 +31,7 @@ import numpy as np
 
 from ltlcert.errors import ArchiveMismatchError, ConfigError
 from ltlcert.reproduce.jobs import METHODS
+from ltlcert.reproduce.records import check_evaluation, check_run_name, read_record
 
 __all__ = ["RecheckedSeed", "recheck", "committed_records", "differing_states"]
 
@@ -72,88 +71,24 @@ def committed_records(archive: Path, configs: Iterable[str] | None = None
         stem, method = path.parts[-4], path.parts[-3]
         if method not in METHODS or (wanted is not None and stem not in wanted):
             continue
-        res = _read_record(path, Path(archive))
+        res = read_record(path, Path(archive))
         if "run" in res:
-            out.append((stem, method, _check_evaluation(res, path, Path(archive))))
+            out.append((stem, method, check_evaluation(res, path, Path(archive))))
     out.sort(key=lambda t: (t[0], METHODS.index(t[1]), t[2]["seed"]))
     return out
-
-
-#: Most states a committed record may hold per set (the paper's sets have 30 and 1,000),
-#: and the longest horizon re-simulated (the paper's is 600 steps): a record is simulated
-#: again, so these bound the time a record can ask for.
-MAX_RECORD_STATES = 10_000
-MAX_HORIZON = 10_000
-#: A run's directory name: one plain path component (no "/", no "..", not absolute).
-_RUN_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
-_OUTCOMES = ("success", "first_accept", "trapped", "final_q")
-
-
-def _read_record(path: Path, archive: Path) -> dict[str, Any]:
-    from ltlcert.inputs import read_json
-
-    res = read_json(path, error=lambda m: ConfigError(f"{path.relative_to(archive)}: {m}"))
-    if not isinstance(res, dict):
-        raise ConfigError(f"{path.relative_to(archive)}: a record is a JSON object, got "
-                          f"{type(res).__name__}")
-    return res
-
-
-def _check_run_name(res: dict[str, Any], where: str) -> str:
-    run = res["run"]
-    if not isinstance(run, str) or not _RUN_NAME.fullmatch(run):
-        raise ConfigError(f"{where}: 'run' must name a directory of the archive's runs/ "
-                          f"(one plain name, no '/' or '..'), got {run!r}")
-    return run
-
-
-def _nonnegative_int(res: dict[str, Any], key: str, where: str) -> int:
-    value = res.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise ConfigError(f"{where}: {key!r} must be a nonnegative integer, got {value!r}")
-    return value
-
-
-def _check_evaluation(res: dict[str, Any], path: Path, archive: Path) -> dict[str, Any]:
-    """``res`` if it is a well-formed evaluation record (module docstring), else
-    ConfigError naming the file and the field."""
-    where = str(path.relative_to(archive))
-    _check_run_name(res, where)
-    for key in ("member", "seed", "horizon"):
-        _nonnegative_int(res, key, where)
-    if not 0 < res["horizon"] <= MAX_HORIZON:
-        raise ConfigError(f"{where}: 'horizon' must be 1..{MAX_HORIZON}, got {res['horizon']}")
-    sets = res.get("sets")
-    if not isinstance(sets, dict) or not sets:
-        raise ConfigError(f"{where}: 'sets' must map set names to [states, state seed], got "
-                          f"{sets!r}")
-    for name, spec in sets.items():
-        ok = isinstance(spec, list) and len(spec) == 2 and all(
-            isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in spec)
-        if not ok or not 0 < spec[0] <= MAX_RECORD_STATES:
-            raise ConfigError(f"{where}: sets.{name} must be [states (1..{MAX_RECORD_STATES}),"
-                              f" state seed], got {spec!r}")
-        rec = res.get(name)
-        if not isinstance(rec, dict) or not rec or any(
-                k not in _OUTCOMES or not isinstance(v, list) or len(v) != spec[0]
-                or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)
-                for k, v in rec.items()):
-            raise ConfigError(f"{where}: {name!r} must hold {spec[0]} integers for each of "
-                              f"{', '.join(_OUTCOMES)}")
-    return res
 
 
 def record_cpus(archive: Path) -> dict[str, str]:
     """{run name: CPU model its training job ran on} from the archive's training records."""
     out = {}
     for path in Path(archive).glob("jobs/train/*/*/s*/result.json"):
-        res = _read_record(path, Path(archive))
+        res = read_record(path, Path(archive))
         if "run" in res and res.get("cpu"):
             cpu = res["cpu"]
             if not isinstance(cpu, str):
                 raise ConfigError(f"{path.relative_to(archive)}: 'cpu' must be a string, got "
                                   f"{cpu!r}")
-            out[_check_run_name(res, str(path.relative_to(archive)))] = cpu
+            out[check_run_name(res, str(path.relative_to(archive)))] = cpu
     return out
 
 

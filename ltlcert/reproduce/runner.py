@@ -49,9 +49,9 @@ def is_done(work: Path, job: Job) -> bool:
     """Whether ``job`` finished with its current parameters."""
     try:
         marker = json.loads((job_dir(work, job.id) / "done.json").read_text())
-    except (OSError, json.JSONDecodeError):
+    except (OSError, ValueError):       # also not UTF-8
         return False
-    return marker.get("key") == job.key and (job_dir(work, job.id) / "result.json").exists()
+    return isinstance(marker, dict) and marker.get("key") == job.key and (job_dir(work, job.id) / "result.json").exists()
 
 
 def load_result(work: Path, job_id: str) -> dict[str, Any]:

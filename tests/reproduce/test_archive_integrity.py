@@ -148,3 +148,21 @@ def test_manifest_command_writes_and_checks(archive, capsys):
     assert (archive / MANIFEST_NAME).read_bytes() == (RESULTS / "archive" / MANIFEST_NAME
                                                       ).read_bytes()
     assert "files match SHA256SUMS" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("target, content, message", [
+    ("jobs/evaluate/example1/uniform/s0/done.json", b"[1, 2]", "a record is a JSON object"),
+    ("jobs/evaluate/example1/uniform/s0/done.json", b'{"key": 5}', "'key' must be a string"),
+    ("jobs/train/example1/uniform/s0/result.json", None, "'cpu' has the wrong type"),
+])
+def test_report_only_checks_every_imported_record(archive, tmp_path, capsys, target, content,
+                                                  message):
+    path = archive / target
+    if content is None:
+        rec = json.loads(path.read_text())
+        rec["cpu"] = 5
+        content = json.dumps(rec).encode()
+    path.write_bytes(content)
+    write_manifest(archive)
+    code, err = _report_only(archive, tmp_path, capsys)       # a traceback before
+    assert code == 2 and target in err and message in err and len(err.splitlines()) == 1, err
