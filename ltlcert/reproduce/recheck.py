@@ -13,11 +13,16 @@ EPYCs), and a closed loop of 600 steps can turn a last-bit difference into a dif
 accepting step. So a record is held to equality only where this machine's CPU model is the
 one its run was trained and evaluated on (the training job's ``cpu``); elsewhere the
 differing states are counted and reported, not raised.
+
+The archive is verified against its manifest first (:mod:`ltlcert.reproduce.manifest`), and
+every record is checked before it is used: a JSON object whose ``run`` is one plain name of
+the archive's ``runs/`` (never a path that leaves the archive), and the fields of
+:func:`ltlcert.reproduce.records.check_evaluation`; a ConfigError names the file and the
+field otherwise.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -26,6 +31,7 @@ import numpy as np
 
 from ltlcert.errors import ArchiveMismatchError, ConfigError
 from ltlcert.reproduce.jobs import METHODS
+from ltlcert.reproduce.records import check_evaluation, check_run_name, read_record
 
 __all__ = ["RecheckedSeed", "recheck", "committed_records", "differing_states"]
 
@@ -65,9 +71,9 @@ def committed_records(archive: Path, configs: Iterable[str] | None = None
         stem, method = path.parts[-4], path.parts[-3]
         if method not in METHODS or (wanted is not None and stem not in wanted):
             continue
-        res = json.loads(path.read_text())
+        res = read_record(path, Path(archive))
         if "run" in res:
-            out.append((stem, method, res))
+            out.append((stem, method, check_evaluation(res, path, Path(archive))))
     out.sort(key=lambda t: (t[0], METHODS.index(t[1]), t[2]["seed"]))
     return out
 
@@ -76,9 +82,13 @@ def record_cpus(archive: Path) -> dict[str, str]:
     """{run name: CPU model its training job ran on} from the archive's training records."""
     out = {}
     for path in Path(archive).glob("jobs/train/*/*/s*/result.json"):
-        res = json.loads(path.read_text())
+        res = read_record(path, Path(archive))
         if "run" in res and res.get("cpu"):
-            out[res["run"]] = res["cpu"]
+            cpu = res["cpu"]
+            if not isinstance(cpu, str):
+                raise ConfigError(f"{path.relative_to(archive)}: 'cpu' must be a string, got "
+                                  f"{cpu!r}")
+            out[check_run_name(res, str(path.relative_to(archive)))] = cpu
     return out
 
 
@@ -95,14 +105,22 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
     seeds in that many spawned processes of one torch thread each (the records' own setting);
     the comparison is the same."""
     from ltlcert.outputs import cpu_model
+    from ltlcert.reproduce.manifest import verify_archive
 
     archive = Path(archive)
+    if (archive / "jobs").is_dir():
+        verify_archive(archive)      # every record, CPU model included, as committed
     here, made_on = cpu or cpu_model(), record_cpus(archive)
     records = committed_records(archive, configs)
     runs: dict[str, list[tuple]] = {}
-    for _, _, res in records:
+    for stem, method, res in records:
+        if set_name not in res["sets"]:
+            raise ConfigError(f"evaluate/{stem}/{method}/s{res['seed']}: the record has no "
+                              f"set {set_name!r} (it has {', '.join(res['sets'])})")
         runs.setdefault(res["run"], []).append(
             (int(res["member"]), int(res["seed"]), res["sets"][set_name], int(res["horizon"])))
+    for run, members in runs.items():      # before any simulation: a bad one fails fast
+        _check_members(archive, run, [m[0] for m in members])
     tasks = [(str(archive), run, members, starts) for run, members in runs.items()]
     if jobs > 1 and len(tasks) > 1:
         import multiprocessing
@@ -125,6 +143,20 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
                                  int(sum(again["success"])), len(again["success"]), traces,
                                  record_cpu, exact, differing))
     return out
+
+
+def _check_members(archive: Path, run: str, members: list[int]) -> None:
+    """ConfigError unless ``runs/<run>/config.json`` is there and has every member."""
+    from ltlcert.inputs import read_json
+
+    path = archive / "runs" / run / "config.json"
+    meta = read_json(path, error=lambda m: ConfigError(f"runs/{run}/config.json: {m}"))
+    n = meta.get("n_seeds") if isinstance(meta, dict) else None
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"runs/{run}/config.json: 'n_seeds' must be a positive integer, got "
+                          f"{n!r}")
+    if max(members) >= n:
+        raise ConfigError(f"runs/{run}: a record names member {max(members)}, the run has {n}")
 
 
 def _one_thread() -> None:
