@@ -405,8 +405,9 @@ class GuidanceConfig:
         if (counts["bc_steps"] or bc_weight) and not counts["demo_steps"]:
             raise ConfigError(f"{key}.bc_steps and {key}.bc_weight clone the demonstrations: "
                               f"set {key}.demo_steps > 0 too")
-        return cls(grid, hold, shaping, counts["demo_steps"], share, counts["bc_steps"],
-                   explore, counts["explore_steps"], bc_weight)
+        return cls(grid=grid, hold=hold, shaping=shaping, demo_steps=counts["demo_steps"],
+                   demo_share=share, bc_steps=counts["bc_steps"], bc_weight=bc_weight,
+                   explore=explore, explore_steps=counts["explore_steps"])
 
     def to_dict(self) -> dict:
         out = {"grid": list(self.grid), "hold": self.hold, "shaping": self.shaping,

@@ -22,6 +22,7 @@ from pathlib import Path
 from ltlcert.config import build_task, config_from_dict
 from ltlcert.outputs import atomic_write_text
 from ltlcert.reproduce.archive import export_run
+from ltlcert.reproduce.manifest import write_manifest
 from ltlcert.reproduce.time_to_success import variant_of
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -87,6 +88,7 @@ def main() -> None:
             meta = json.loads((run / "config.json").read_text())
             ldba = build_task(config_from_dict(meta["experiment"])).ldba
             export_run(run, runs_out / run.name, ldba)
+    write_manifest(out / "archive")      # the archive's SHA-256 manifest (docs/robustness.md)
     rows = [_row(r) for r in sorted(runs_out.iterdir()) if (r / "policy.npz").exists()]
     rows.sort(key=lambda r: (r["config"], r["method"], r["variant"]))
     atomic_write_text(out / "screening.json", json.dumps({"runs": rows}, indent=1) + "\n")

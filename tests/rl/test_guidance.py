@@ -355,6 +355,23 @@ def test_guided_training_resumes_bit_for_bit(tmp_path):
         (tmp_path / "b" / "curves.csv").read_text()
 
 
+def test_every_guidance_key_reaches_its_field():
+    """Each [guidance] key lands in the field of its name (a positional constructor once
+    shifted explore into bc_weight); and the dict round-trips."""
+    from dataclasses import fields
+
+    from ltlcert.config import GuidanceConfig, config_from_dict
+
+    values = {"grid": [12, 10, 8], "hold": 2, "shaping": 0.3, "demo_steps": 17,
+              "demo_share": 0.2, "bc_steps": 5, "bc_weight": 0.7, "explore": 0.4,
+              "explore_steps": 123}
+    assert set(values) == {f.name for f in fields(GuidanceConfig)}
+    cfg = _cfg(**{f"guidance.{k}": v for k, v in values.items()})
+    for k, v in values.items():
+        assert getattr(cfg.guidance, k) == (tuple(v) if k == "grid" else v), k
+    assert config_from_dict(cfg.to_dict()).guidance == cfg.guidance
+
+
 def test_guidance_config_is_validated_and_absent_when_off():
     base = load_config("experiments/example1.toml")
     assert "guidance" not in base.to_dict()
