@@ -73,18 +73,26 @@ def target_rate(config: str, method: str) -> float | None:
 
 
 def variant_of(meta: dict) -> str:
-    """``unguided``, or the run's active ``[guidance]`` levers, e.g. ``shaping=1 explore=0.5``;
-    the reward kind is added when it is not R_p."""
+    """``unguided``, or the run's active ``[guidance]`` levers as they act, e.g. ``shaping=1
+    explore=0.5→0/200,000``: an exploration that decays to 0 after one step is none, and a
+    probability ≥ 1 that never decays is ``controller always``; the reward kind is added when
+    it is not R_p."""
     exp = meta.get("experiment", {})
     g = exp.get("guidance") or {}
     parts = []
     if g.get("shaping"):
         parts.append(f"shaping={g['shaping']:g}")
-    if g.get("explore"):
-        parts.append(f"explore={g['explore']:g}/{g.get('explore_steps', 0):,}")
+    p, n = g.get("explore", 0), int(g.get("explore_steps", 0))
+    if p and n == 1:
+        pass                     # p (1 − t)⁺: the first step only, no guided exploration
+    elif p >= 1 and not n:
+        parts.append("controller always")
+    elif p:
+        parts.append(f"explore={p:g}" + (f"→0/{n:,}" if n else ""))
     if g.get("demo_steps"):
         parts.append(f"demos={g['demo_steps']:,}@{g.get('demo_share', 0):g}"
-                     + (f"+bc{g['bc_steps']:,}" if g.get("bc_steps") else ""))
+                     + (f"+bc{g['bc_steps']:,}" if g.get("bc_steps") else "")
+                     + (f"+qfilter{g['bc_weight']:g}" if g.get("bc_weight") else ""))
     if g and tuple(g.get("grid", (40, 40, 24))) != (40, 40, 24):
         parts.append("grid=" + "x".join(str(int(x)) for x in g["grid"]))
     kind = exp.get("reward", {}).get("kind", "paper")

@@ -72,3 +72,16 @@ def test_script_reads_the_committed_records():
                          capture_output=True, text=True, check=True, cwd=ROOT).stdout
     assert "| example1 | uniform | reproduction: unguided |" in out
     assert "| example5_patrol |" in out
+
+
+@pytest.mark.parametrize("guidance, label", [
+    ({"explore": 0.5, "explore_steps": 200000}, "explore=0.5→0/200,000"),
+    ({"explore": 0.5}, "explore=0.5"),
+    ({"explore": 200000, "explore_steps": 0}, "controller always"),
+    ({"explore": 200000, "explore_steps": 1, "shaping": 1.0}, "shaping=1"),
+    ({"demo_steps": 20000, "demo_share": 0.25, "bc_steps": 2000, "bc_weight": 0.5},
+     "demos=20,000@0.25+bc2,000+qfilter0.5"),
+    ({}, "unguided")])
+def test_variant_labels_say_what_acted(guidance, label):
+    exp = {"reward": {}, **({"guidance": guidance} if guidance else {})}
+    assert variant_of({"experiment": exp}) == label
