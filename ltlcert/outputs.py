@@ -27,10 +27,11 @@ from ltlcert.errors import ConfigError, DirectoryLockedError
 
 __all__ = ["atomic_file", "atomic_write_text", "atomic_write_json", "dumps_record", "publish_mode",
            "output_dir", "git_commit", "run_metadata", "cpu_model", "locked_dir",
-           "remove_temp_files", "LOCK_NAME", "SCHEMAS", "with_schema", "finite_json"]
+           "remove_temp_files", "LOCK_NAME", "SCHEMAS", "SCHEMA_DIR", "with_schema", "finite_json"]
 
-#: The JSON outputs of ltlcert and the version of each one's layout (docs/schemas.md). A
-#: version goes up when a field is renamed, removed or changes meaning, not when one is added.
+#: The JSON outputs of ltlcert and the version of each one's layout (docs/schemas.md; the
+#: JSON Schema of kind K is docs/schemas/K.schema.json). A version goes up when a field is
+#: renamed, removed or changes meaning, not when one is added.
 SCHEMAS = {
     "run_config": 1,      # RUN_DIR/config.json (ltlcert train)
     "evaluation": 1,      # RUN_DIR/evaluation.json, ltlcert evaluate --json
@@ -43,8 +44,17 @@ SCHEMAS = {
     "reproduce_run": 1,   # ltlcert reproduce: run.json
     "counterexample": 1,  # python -m ltlcert.certify.search: ce<k>.json
     "comparison": 1,      # ltlcert compare: comparison.json
-    "certificate": 1,     # ltlcert certify: certify.json (docs/schemas/certificate.schema.json)
+    "certificate": 1,     # ltlcert certify: certify.json, ltlcert certify --json
+    "certificate_check": 1,  # ltlcert check-certificate --json
+    "certify_table": 1,   # experiments/scripts/certify_committed.py: certify/table.json
+    "train_result": 1,    # ltlcert train --json
+    "plot": 1,            # ltlcert plot --json
+    "demo": 1,            # ltlcert demo --json
+    "reproduce_result": 1,  # ltlcert reproduce --json (with --dry-run too)
 }
+#: Where the JSON Schema of each kind lives, relative to the repository root (a test
+#: validates every committed file and every command's --json output against it).
+SCHEMA_DIR = "docs/schemas"
 
 #: The lock file of an output directory (see :func:`locked_dir`).
 LOCK_NAME = ".ltlcert.lock"

@@ -7,21 +7,11 @@ import shutil
 import pytest
 
 from ltlcert.cli import main
-from ltlcert.config import config_from_dict
-from ltlcert.rl.train import train
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    cfg = config_from_dict({
-        "name": "tiny", "task": {"formula": "F(a & F b)"},
-        "workspace": {"bounds": [-5, 5, -5, 5],
-                      "regions": {"a": [-3.5, -2, -3.5, -2], "b": [2, 3.5, 2, 3.5]}},
-        "episode": {"max_steps": 20}, "evaluation": {"horizon": 10},
-        "ddpg": {"hidden": [8, 8], "learning_starts": 20, "batch_size": 8}})
-    out = tmp_path_factory.mktemp("cli") / "run"
-    train(cfg, "fixed", 60, 0, out)
-    return out
+def run(tiny_run_dir):
+    return tiny_run_dir
 
 
 def _fails(capsys, argv, *expected):

@@ -62,8 +62,13 @@ def test_evaluate_out_into_a_directory_it_cannot_write_is_one_line(tmp_path, cap
     code = main(["evaluate", str(committed_policy), "--initial-states", "2", "--horizon", "5",
                  "--out", str(tmp_path / "e.json")])       # an OSError traceback before
     err = capsys.readouterr().err
-    assert code == 2 and len(err.splitlines()) == 1
-    assert "e.json: cannot write the evaluation (Permission denied)" in err
+    # the error is one line, the last; the status line of the simulation precedes it
+    assert code == 2 and "Traceback" not in err and err.splitlines()[0].startswith("simulating")
+    assert err.splitlines()[-1].startswith("ltlcert evaluate: error: ")
+    assert "e.json: cannot write the evaluation (Permission denied)" in err.splitlines()[-1]
+    assert main(["--quiet", "evaluate", str(committed_policy), "--initial-states", "2",
+                 "--horizon", "5", "--out", str(tmp_path / "e.json")]) == 2
+    assert len(capsys.readouterr().err.splitlines()) == 1      # --quiet: the error alone
     assert main(["evaluate", str(committed_policy), "--out", str(tmp_path / "no/e.json")]) == 2
     assert "does not exist" in capsys.readouterr().err
 

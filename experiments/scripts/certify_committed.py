@@ -71,7 +71,7 @@ def _row(run: str, seed: int, res: dict) -> dict:
 
 
 def write_table(rows: list[dict], out: Path) -> None:
-    from ltlcert.outputs import atomic_write_json, atomic_write_text
+    from ltlcert.outputs import atomic_write_json, atomic_write_text, with_schema
 
     lines = ["| policy | seed | engine | arithmetic | start width | "
              "30 states: success / certified | 1,000 states: success / certified | "
@@ -90,7 +90,7 @@ def write_table(rows: list[dict], out: Path) -> None:
                      f"{r['seconds']:.0f} | "
                      f"{g.get('p90', float('nan')):.1f} / {g.get('max', float('nan')):.1f} |")
     atomic_write_text(out / "table.md", "\n".join(lines) + "\n")
-    atomic_write_json(out / "table.json", {"schema": "ltlcert.certify_table/1", "rows": rows},
+    atomic_write_json(out / "table.json", with_schema("certify_table", {"rows": rows}),
                       indent=1)
 
 

@@ -14,15 +14,24 @@ first, the search gets what is left. All refine within the budget, then simulate
 sets (the config's n_initial states with its evaluation seed, and 1,000 with seed + 1, as
 ``ltlcert reproduce``) and fail with exit status 2 if a certified start does not succeed (a
 soundness bug).
+
+Progress goes to stderr: a bar over the budget's seconds (with the share certified so far)
+where stderr is a terminal, else a line per refinement round or pass (``--verbose`` shows
+those lines beside the bar too).
 """
 
 from __future__ import annotations
 
 import json
-import sys
+import logging
+import math
 from pathlib import Path
 
+from ltlcert.console import get_logger
+
 __all__ = ["register", "run", "ENGINES"]
+
+log = get_logger(__name__)
 
 ENGINES = ("auto", "zonotopes", "tubes", "abstraction", "regions")
 
@@ -91,22 +100,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import time
+
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.outputs import output_dir
     from ltlcert.rl.train import load_agent
-    from ltlcert.verify.certificate import evaluation_sets, finish_certificate
-    from ltlcert.verify.controllers import PolicyController, simulate
-    from ltlcert.verify.refine import certify_controller
-
-    import time
-
-    import numpy as np
-
-    from ltlcert.verify.steepness import local_gain
+    from ltlcert.verify.certificate import evaluation_sets
+    from ltlcert.verify.controllers import PolicyController
     from ltlcert.verify.threads import single_thread
 
     t0 = time.perf_counter()
+    _check_numbers(args)      # before the simulations, not after them
     single_thread()       # torch and BLAS (ltlcert.verify.threads)
     src = Path(args.run)
     run_dir = src if src.is_dir() else src.parent
@@ -131,25 +136,70 @@ def run(args) -> int:
                             member=args.member, method=args.method,
                             arithmetic=args.arithmetic)
     sets = evaluation_sets(cfg, task, args.n_tight)
+    with _budget_bar(budget) as clock:
+        res, cert, regions, first = _certify(args, src, dest, cfg, task, ctrl, sets, g,
+                                             horizon, t0, budget, clock)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        _print(res, cert, regions, budget, first)
+    return 0
+
+
+def _budget_bar(budget: float):
+    """A bar over the budget's seconds (tqdm's ETA: the time left of it, the most the
+    command takes)."""
+    from ltlcert.console import bar
+
+    if not math.isfinite(budget):
+        return bar(None, desc="certify", unit="s")
+    return bar(budget, desc="certify", unit="s",
+               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s of the "
+                          "budget [{elapsed}<{remaining}{postfix}]")
+
+
+def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clock):
+    import time
+
+    import numpy as np
+
+    from ltlcert.verify.certificate import finish_certificate
+    from ltlcert.verify.controllers import simulate
+    from ltlcert.verify.refine import certify_controller
+    from ltlcert.verify.steepness import local_gain
+
+    def tick(postfix: str | None = None) -> None:
+        elapsed = time.perf_counter() - t0
+        clock.update(max(min(elapsed, clock.total or elapsed) - clock.n, 0.0))
+        if postfix is not None:
+            clock.set_postfix_str(postfix)
+
+    log.info("simulating %s from their initial states for %d steps",
+             " and ".join(f"{len(v)} states ({k})" for k, v in sets.items()), horizon)
     # the final simulations first: the search gets what is left of the budget
     success = {k: simulate(ctrl, task, v, horizon) for k, v in sets.items()}
     first = next(iter(sets))
     gain = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
     left = budget - (time.perf_counter() - t0) - _RESERVE
+    tick("search")
+    # a line per round where no bar shows the same numbers
+    level = logging.DEBUG if not clock.disable else logging.INFO
 
     def progress(entry):
-        if not args.json and "pass" in entry:      # the region engine's batches
-            print(f"pass {entry['pass']}: {entry['proved']} of {entry['tried']} proved, "
-                  f"{entry['certified_pairs']} (tile, state) pairs certified, "
-                  f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
-        elif not args.json:
-            print(f"round {entry['round']}: {entry['leaves']} leaves"
-                  + (f" ({entry['tried']} followed)" if "tried" in entry else "")
-                  + ", certified "
-                  f"{100 * entry['certified']:.1f}% of the free workspace (q0), "
-                  f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
+        if "pass" in entry:      # the region engine's batches
+            tick(f"pass {entry['pass']}, {entry['certified_pairs']} (tile, state) pairs")
+            log.log(level, "pass %s: %s of %s proved, %s (tile, state) pairs certified, "
+                    "%.0f s", entry["pass"], entry["proved"], entry["tried"],
+                    entry["certified_pairs"], entry["seconds"])
+        else:
+            tick(f"round {entry['round']}, {100 * entry['certified']:.1f}% certified")
+            log.log(level, "round %s: %s leaves%s, certified %.1f%% of the free workspace "
+                    "(q0), %.0f s", entry["round"], entry["leaves"],
+                    f" ({entry['tried']} followed)" if "tried" in entry else "",
+                    100 * entry["certified"], entry["seconds"])
 
     engine = _engine(args.engine, task)
+    log.info("searching with the %s engine for up to %.0f s", engine, max(left, 0.0))
     regions = None
     if engine == "regions":
         regions, cert = _regions(args, ctrl, task, cfg, src, (g.nx, g.ny, g.nt), horizon,
@@ -187,33 +237,47 @@ def run(args) -> int:
 
         res["regions_figure"] = str(plot_regions(cert, task, dest / "regions.png"))
     res["wall_seconds"] = time.perf_counter() - t0
-    if args.json:
-        print(json.dumps(res))
-    else:
-        print(f"certified: {100 * res['coverage']['certified']:.1f}% of the free workspace "
-              f"(q0, V full) in {cert.settings['seconds']:.0f} s "
-              f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget)")
-        for row in (regions or {}).get("volumes", []):
-            sat = row.get("certified_of_satisfiable")
-            print(f"q{row['q']}: {100 * row['certified_of_free']:.2f}% of the free volume"
-                  + (f", {100 * sat:.2f}% of the satisfiable volume" if sat is not None
-                     else ""))
-        if regions is not None:
-            ch = regions["check"]
-            print(f"{ch['samples']} states sampled in {len(regions['sets'])} certified sets: "
-                  f"{ch['violations']} violations")
-        for name, row in res["starts"].items():
-            frac = row["certified_of_success"]
-            print(f"{name}: {row['success']}/{row['n']} succeed in simulation, "
-                  f"{row['certified']} certified"
-                  + (f" ({100 * frac:.1f}% of the successes)" if frac is not None else ""))
-        g = res["local_gain"]
-        print(f"local gain of the actions along the {first} trajectories (a lower bound, "
-              f"δ = {g['delta']}): median {g['median']:.2f}, 90th percentile {g['p90']:.2f}, "
-              f"max {g['max']:.1f}")
-        print("json:", res["json"])
-        print("figure:", res["figure"])
-    return 0
+    tick("done")
+    return res, cert, regions, first
+
+
+def _print(res, cert, regions, budget: float, first: str) -> None:
+    """The text report of a certificate (stdout)."""
+    print(f"certified: {100 * res['coverage']['certified']:.1f}% of the free workspace "
+          f"(q0, V full) in {cert.settings['seconds']:.0f} s "
+          f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget)")
+    for row in (regions or {}).get("volumes", []):
+        sat = row.get("certified_of_satisfiable")
+        print(f"q{row['q']}: {100 * row['certified_of_free']:.2f}% of the free volume"
+              + (f", {100 * sat:.2f}% of the satisfiable volume" if sat is not None
+                 else ""))
+    if regions is not None:
+        ch = regions["check"]
+        print(f"{ch['samples']} states sampled in {len(regions['sets'])} certified sets: "
+              f"{ch['violations']} violations")
+    for name, row in res["starts"].items():
+        frac = row["certified_of_success"]
+        print(f"{name}: {row['success']}/{row['n']} succeed in simulation, "
+              f"{row['certified']} certified"
+              + (f" ({100 * frac:.1f}% of the successes)" if frac is not None else ""))
+    g = res["local_gain"]
+    print(f"local gain of the actions along the {first} trajectories (a lower bound, "
+          f"δ = {g['delta']}): median {g['median']:.2f}, 90th percentile {g['p90']:.2f}, "
+          f"max {g['max']:.1f}")
+    print("json:", res["json"])
+    print("figure:", res["figure"])
+
+
+def _check_numbers(args) -> None:
+    """Refuse a non-positive size or width at once (an engine would only after the
+    simulations of the evaluation starts)."""
+    for flag, value in (("--order", args.order), ("--max-width", args.max_width),
+                        ("--start-width", args.start_width), ("--max-boxes", args.max_boxes),
+                        ("--max-pieces", args.max_pieces)):
+        if value is not None:
+            _positive(value, flag)
+    for w in args.split_width:
+        _positive(w, "--split-width")
 
 
 #: Seconds of the budget kept for writing certify.json and drawing the figures.

@@ -29,7 +29,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the sampled states")
     p.add_argument("--budget", type=float, default=float("inf"),
                    help="seconds for the whole check (sets left unchecked reject it)")
-    p.add_argument("--json", action="store_true", help="print the JSON result")
+    p.add_argument("--json", action="store_true",
+                   help="print the result as one JSON object (ltlcert.certificate_check/1)")
     p.set_defaults(func=run)
 
 
@@ -44,7 +45,9 @@ def run(args) -> int:
     res = check_certificate_file(args.file, run=args.run, samples=args.samples,
                                  seed=args.seed, budget=args.budget)
     if args.json:
-        print(json.dumps(res))
+        from ltlcert.outputs import with_schema
+
+        print(json.dumps(with_schema("certificate_check", res)))
     elif res["accepted"]:
         print(f"certificate verified: {res['verified']} of {res['sets']} sets re-proved, "
               f"{res['samples']} sampled states simulated, 0 violations "

@@ -1,13 +1,15 @@
 """``ltlcert demo``: the committed policies at work, checked against their records.
 
-    ltlcert demo [--archive DIR] [--out DIR] [--configs CFG ...]
+    ltlcert demo [--archive DIR] [--out DIR] [--configs CFG ...] [--jobs J] [--json]
 
 Loads every committed policy of the reproduction's archive (experiments/results/archive),
 simulates each seed again from the 30 fixed initial states of its config, checks that every
 state's outcome equals the committed record (an error if not: the committed numbers would not
 be what the policies do), prints Table 1 from these simulations beside the paper's numbers,
 and draws Figure 1 (trajectories from the paper's start points) into --out
-(runs/demo/figure1_trajectories.png). `make demo` runs it before the quick pipeline.
+(runs/demo/figure1_trajectories.png). `make demo` runs it before the quick pipeline. A
+progress bar (seeds simulated, with an ETA) is drawn on stderr where it is a terminal;
+--json prints the seeds, the table and the figure as one JSON object (ltlcert.demo/1).
 """
 
 from __future__ import annotations
@@ -16,7 +18,11 @@ import argparse
 import os
 from pathlib import Path
 
+from ltlcert.console import get_logger
+
 __all__ = ["register"]
+
+log = get_logger(__name__)
 
 DEFAULT_ARCHIVE = Path("experiments/results/archive")
 
@@ -34,6 +40,7 @@ def register(subparsers) -> None:
                    help="config stems to show (all in the archive)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, metavar="J",
                    help="processes that simulate the seeds (CPU count)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run)
 
 
@@ -47,43 +54,60 @@ def _archive(arg: str | None) -> Path:
 
 
 def _run(args) -> int:
+    import json
+
     import numpy as np
 
+    from ltlcert.console import bar
     from ltlcert.errors import ConfigError
-    from ltlcert.outputs import output_dir
+    from ltlcert.outputs import cpu_model, output_dir, with_schema
     from ltlcert.reproduce.figures import draw_trajectories
     from ltlcert.reproduce.jobs import METHODS, PAPER_SUCCESS
-    from ltlcert.reproduce.recheck import recheck
+    from ltlcert.reproduce.recheck import committed_records, recheck
     from ltlcert.reproduce.report import METHOD_NAMES, format_table
 
     if args.jobs < 1:
         raise ConfigError(f"--jobs must be ≥ 1, got {args.jobs}")
     archive = _archive(args.archive)
-    seeds = recheck(archive, "eval", args.configs, jobs=args.jobs)
+    out = output_dir(args.out, "--out")        # refused before the simulations, not after
+    n = len(committed_records(archive, args.configs))
+    log.info("simulating the %d committed seed(s) of %s again", n, archive)
+    with bar(n, desc="demo", unit="seed") as seeds_bar:
+        seeds = recheck(archive, "eval", args.configs, jobs=args.jobs,
+                        progress=seeds_bar.update)
     if not seeds:
         raise ConfigError(f"{archive}: no committed policy with an evaluation record")
-    print(_recheck_summary(seeds))
-    rows, configs, traces = [], {}, {}
+    table, configs, traces = [], {}, {}
     for stem in dict.fromkeys(s.stem for s in seeds):
         for method in METHODS:
             mine = [s for s in seeds if s.stem == stem and s.method == method]
             if not mine:
                 continue
             rates = np.array([s.rate for s in mine])
-            sd = rates.std(ddof=1) if len(rates) > 1 else 0.0
-            paper = PAPER_SUCCESS.get(stem, {}).get(method)
-            rows.append([stem, METHOD_NAMES[method], len(mine),
-                         ", ".join(f"{100 * r:.1f}" for r in rates),
-                         f"{100 * rates.mean():.1f} ± {100 * sd:.1f}%",
-                         "–" if paper is None else f"{100 * paper:.1f}%"])
+            table.append({"config": stem, "method": method, "seeds": len(mine),
+                          "per_seed": rates.tolist(), "mean": float(rates.mean()),
+                          "std": float(rates.std(ddof=1)) if len(rates) > 1 else 0.0,
+                          "paper": PAPER_SUCCESS.get(stem, {}).get(method)})
             traces[stem, method] = [t for s in mine for t in s.traces]
         configs[stem] = _config_data(archive, next(s.run for s in seeds if s.stem == stem))
-    print("Table 1 — success on the 30 fixed initial states, from the committed policies\n")
-    print(format_table(["config", "method", "seeds", "per seed (%)", "mean ± std",
-                        "paper"], rows))
-    out = output_dir(args.out, "--out")
     path = draw_trajectories(configs, traces, out / "figure1_trajectories.png",
                              "\n(committed policies, every seed)")
+    if args.json:
+        print(json.dumps(with_schema("demo", {
+            "archive": str(archive), "cpu": cpu_model(),
+            "seeds": [{"config": s.stem, "method": s.method, "seed": s.seed, "run": s.run,
+                       "successes": s.successes, "n": s.n, "record_cpu": s.record_cpu,
+                       "exact": s.exact, "differing": s.differing} for s in seeds],
+            "table": table, "figure": str(path)})))
+        return 0
+    print(_recheck_summary(seeds))
+    print("Table 1 — success on the 30 fixed initial states, from the committed policies\n")
+    print(format_table(["config", "method", "seeds", "per seed (%)", "mean ± std", "paper"],
+                       [[r["config"], METHOD_NAMES[r["method"]], r["seeds"],
+                         ", ".join(f"{100 * x:.1f}" for x in r["per_seed"]),
+                         f"{100 * r['mean']:.1f} ± {100 * r['std']:.1f}%",
+                         "–" if r["paper"] is None else f"{100 * r['paper']:.1f}%"]
+                        for r in table]))
     print(f"Figure 1: {path}")
     return 0
 

@@ -21,6 +21,9 @@ is never written into (use --out).
 --arithmetic float64 runs the same weights in float64 on the float64 observation: the
 controller that ltlcert certify --arithmetic float64 certifies (its successes are those that
 certify simulates). The default, float32, is the env's and the committed records'.
+
+A progress bar (closed-loop steps of every seed, with an ETA) is drawn on stderr where it is
+a terminal.
 """
 
 from __future__ import annotations
@@ -29,7 +32,11 @@ import argparse
 import json
 from pathlib import Path
 
+from ltlcert.console import get_logger
+
 __all__ = ["register"]
+
+log = get_logger(__name__)
 
 
 def register(subparsers) -> None:
@@ -80,6 +87,7 @@ def _run(args) -> int:
 
 def _evaluate(args) -> int:
     from ltlcert.config import build_task, check_seed_range, config_from_dict
+    from ltlcert.console import bar
     from ltlcert.envs import initial_states
     from ltlcert.errors import ConfigError
     from ltlcert.outputs import atomic_write_text, with_schema
@@ -97,10 +105,14 @@ def _evaluate(args) -> int:
     check_seed_range(state_seed, 1, "--state-seed")
     task = build_task(cfg)
     states = initial_states(task.workspace, n, state_seed)
+    log.info("simulating %d seed(s) of %s from %d initial states for %d steps",
+             agent.n_members, args.run_dir, n, h)
     # Member by member, as reproduce's evaluation jobs do, so the records are theirs exactly.
-    res = EvalResult.stack([evaluate(agent.member(k), task, states=states, horizon=h,
-                                     seeds=[meta["seed"] + k], arithmetic=args.arithmetic)
-                            for k in range(agent.n_members)])
+    with bar(agent.n_members * h, desc="evaluate", unit="step") as steps:
+        res = EvalResult.stack([evaluate(agent.member(k), task, states=states, horizon=h,
+                                         seeds=[meta["seed"] + k], arithmetic=args.arithmetic,
+                                         progress=steps.update)
+                                for k in range(agent.n_members)])
     out = with_schema("evaluation", {"run_dir": str(args.run_dir), "method": meta["method"],
                                      "steps": meta["steps"], "state_seed": state_seed,
                                      "arithmetic": args.arithmetic, **res.summary()})

@@ -1,6 +1,6 @@
 """``ltlcert plot``: the paper-style figures of one or more training runs.
 
-    ltlcert plot RUN_DIR [RUN_DIR ...] [--out DIR] [--bins N]
+    ltlcert plot RUN_DIR [RUN_DIR ...] [--out DIR] [--bins N] [--json]
 
 Writes trajectories.png (closed-loop traces of every run's first seed from the config's
 evaluation.starts - the paper's figure start points - over the workspace, regions named, start
@@ -8,7 +8,8 @@ marked), curves.png (normalised reward against training steps, mean ± std acros
 when every run has a diagnostics.csv, diagnostics.png (critic and actor loss, mean Q,
 gradient norms and exploration noise of every seed against steps) into --out (default: the
 first RUN_DIR). Several runs of the same experiment (e.g. fixed and uniform) are overlaid, as
-in Figs. 2-5.
+in Figs. 2-5. ``--json`` prints the figures written as one JSON object
+(``ltlcert.plot/1``).
 """
 
 from __future__ import annotations
@@ -17,9 +18,12 @@ import argparse
 import csv
 from pathlib import Path
 
+from ltlcert.console import get_logger
 from ltlcert.errors import ConfigError
 
 __all__ = ["register"]
+
+log = get_logger(__name__)
 
 
 def register(subparsers) -> None:
@@ -29,6 +33,7 @@ def register(subparsers) -> None:
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="directories of ltlcert train")
     p.add_argument("--out", default=None, help="output directory (default: first RUN_DIR)")
     p.add_argument("--bins", type=int, default=50, help="bins of the training curve")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run)
 
 
@@ -49,6 +54,7 @@ def _run(args) -> int:
     traces, curves, diag, task, cfg = {}, {}, {}, None, None
     for run in args.run_dirs:
         agent, meta = load_agent(run)
+        log.debug("simulating %s from its evaluation starts", run)
         cfg = config_from_dict(meta["experiment"])
         task = task or build_task(cfg)
         label = f"{meta['method']} (seed {meta['seed']})"
@@ -60,11 +66,20 @@ def _run(args) -> int:
     t = plot_trajectories(task.workspace, traces, out / "trajectories.png",
                           title=f"{cfg.name}: {cfg.task.formula}")
     c = plot_curves(curves, out / "curves.png", n_bins=args.bins, title=cfg.name)
-    written = [t, c]
+    written = {"trajectories": t, "curves": c}
     if all(p.exists() for p in diag.values()):
-        written.append(plot_diagnostics({k: read_csv_rows(p) for k, p in diag.items()},
-                                        out / "diagnostics.png", title=cfg.name))
-    print("wrote " + ", ".join(map(str, written)))
+        written["diagnostics"] = plot_diagnostics({k: read_csv_rows(p) for k, p in diag.items()},
+                                                  out / "diagnostics.png", title=cfg.name)
+    if args.json:
+        import json
+
+        from ltlcert.outputs import with_schema
+
+        print(json.dumps(with_schema("plot", {
+            "runs": list(args.run_dirs), "out": str(out), "experiment": cfg.name,
+            "figures": {k: str(v) for k, v in written.items()}})))
+        return 0
+    print("wrote " + ", ".join(map(str, written.values())))
     return 0
 
 

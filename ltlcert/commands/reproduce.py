@@ -14,19 +14,26 @@ The plan (configs, seeds, steps, seed groups, flushed groups, overrides) is read
 ``OUT/plan.toml`` when that file exists (``--plan FILE`` names another, ``--plan none`` reads
 none); options given on the command line win over the file. So plain
 ``ltlcert reproduce --report-only`` rewrites the committed report from the committed plan.
+
+Progress goes to stderr: a line as each job starts and ends (jobs done, time left), and a bar
+where stderr is a terminal, whose ETA is estimated from the seconds per step of the jobs of
+each kind that finished (those in the work directory's done-markers included).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
-import sys
 from pathlib import Path
 
+from ltlcert.console import get_logger
 from ltlcert.errors import ConfigError
 
 __all__ = ["register", "run", "plan_from_args", "command_line"]
+
+log = get_logger(__name__)
 
 OPTIONAL_KINDS = ("audit", "crossval")
 
@@ -104,6 +111,9 @@ def register(subparsers) -> None:
                    help="with --report-only, exit 0 even if jobs of the plan have not finished")
     p.add_argument("--dry-run", action="store_true",
                    help="print the job graph (and which jobs are done) and exit")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object (ltlcert.reproduce_result/1): every job's "
+                        "state, the files written and the summary; progress stays on stderr")
     p.set_defaults(func=run)
 
 
@@ -265,25 +275,61 @@ def run(args: argparse.Namespace) -> int:
     n_jobs = args.jobs or os.cpu_count() or 1
     archive = Path(args.archive) if args.archive else out / ARCHIVE_NAME
     if args.dry_run:
-        for j in build_jobs(plan):
-            mark = "done" if is_done(work, j) or is_done(archive, j) else "todo"
+        jobs = [(j, "done" if is_done(work, j) or is_done(archive, j) else "todo")
+                for j in build_jobs(plan)]
+        if args.json:
+            _print_json({"dry_run": True, "quick": plan.quick, "out": str(out),
+                         "work": str(work), "archive": str(archive),
+                         "jobs": [{"id": j.id, "kind": j.kind, "deps": list(j.deps),
+                                   "state": state} for j, state in jobs]})
+            return 0
+        for j, mark in jobs:
             print(f"{mark}  {j.id}" + (f"  (after {', '.join(j.deps)})" if j.deps else ""))
         return 0
-    if plan.quick:
-        print("QUICK RUN — reduced budget, not the paper's numbers", flush=True)
-    if plan_file is not None:
-        print(f"plan: {plan_file}", file=sys.stderr, flush=True)
-    log = lambda msg: print(f"[reproduce] {msg}", file=sys.stderr, flush=True)  # noqa: E731
     # One reproduction per work (and report) directory: a second one is refused. Holding
     # the lock, the temp files that a killed run's jobs left under work/jobs are removed
     # (each training run's directory has its own lock, taken by train).
     with locked_dir(work, "--work"), locked_dir(out, "--out"):
+        if plan.quick:
+            log.warning("QUICK RUN — reduced budget, not the paper's numbers")
+        if plan_file is not None:
+            log.info("plan: %s", plan_file)
         remove_temp_files(work / "jobs", recursive=True)
         summary, rep = reproduce(plan, out, work, backend=args.backend, n_jobs=n_jobs,
                                  address=args.ray_address, figures=not args.no_figures,
-                                 command=command_line(args), log=log,
+                                 command=command_line(args), log=log.info,
                                  report_only=args.report_only, archive=archive,
                                  only=args.only)
+    into_archive = [p for p in rep.written if archive in p.parents]
+    # The audit and the cross-validation are extras of the report: their failures are
+    # reported but only a missing training, evaluation or abstraction fails the run.
+    core = [j for j in [*rep.failed, *rep.blocked] if j.split("/")[0] not in OPTIONAL_KINDS]
+    partial = bool(args.report_only and rep.blocked)
+    if partial:
+        log.warning("report only: %d job(s) of the plan not finished, left out of the "
+                    "tables: %s", len(rep.blocked), ", ".join(rep.blocked))
+        if not args.allow_partial:
+            log.error("the report is partial (--allow-partial accepts that)")
+    code = (1 if partial and not args.allow_partial else 0) if args.report_only else (
+        1 if core else 0)
+    if args.json:
+        from ltlcert.outputs import finite_json, with_schema
+
+        states = {**{j: "ran" for j in rep.ran}, **{j: "skipped" for j in rep.skipped},
+                  **{j: "failed" for j in rep.failed}, **{j: "blocked" for j in rep.blocked}}
+        _print_json({
+            "dry_run": False, "quick": plan.quick, "report_only": bool(args.report_only),
+            "partial": partial, "exit_status": code, "command": command_line(args),
+            "out": str(out), "work": str(work), "archive": str(archive),
+            "jobs": [{"id": j.id, "kind": j.kind, "deps": list(j.deps),
+                      "state": states.get(j.id, "not selected"),
+                      **({"error": rep.failed[j.id]} if j.id in rep.failed else {})}
+                     for j in build_jobs(plan)],
+            "wall_s": rep.wall_s,
+            "written": [str(p) for p in rep.written if p not in into_archive],
+            "archive_written": [str(p) for p in into_archive],
+            "summary": with_schema("summary", finite_json(summary))})
+        return code
     label = None if not summary else next(iter(next(iter(summary.values())).values())
                                           ).get("label")
     print(console_table(summary, label))
@@ -291,22 +337,15 @@ def run(args: argparse.Namespace) -> int:
           f"{len(rep.failed)} failed, {len(rep.blocked)} blocked ({rep.wall_s:.0f} s)")
     for jid, msg in rep.failed.items():
         print(f"  FAILED {jid}: {msg}  (see {work / 'jobs' / jid / 'error.txt'})")
-    into_archive = [p for p in rep.written if archive in p.parents]
     written = ", ".join(p.name for p in rep.written if p not in into_archive) or \
         "nothing (no run evaluated yet)"
     print(f"wrote into {out}: {written} (work dir: {work})")
     if into_archive:
         print(f"archive {archive}: {len(into_archive)} file(s) added or updated")
-    # The audit and the cross-validation are extras of the report: their failures are
-    # printed above but only a missing training, evaluation or abstraction fails the run.
-    core = [j for j in [*rep.failed, *rep.blocked] if j.split("/")[0] not in OPTIONAL_KINDS]
-    if args.report_only:
-        if rep.blocked:
-            print(f"report only: {len(rep.blocked)} job(s) of the plan not finished, left out "
-                  f"of the tables: {', '.join(rep.blocked)}", file=sys.stderr)
-            if not args.allow_partial:
-                print("error: the report is partial (--allow-partial accepts that)",
-                      file=sys.stderr)
-                return 1
-        return 0
-    return 1 if core else 0
+    return code
+
+
+def _print_json(data: dict) -> None:
+    from ltlcert.outputs import finite_json, with_schema
+
+    print(json.dumps(finite_json(with_schema("reproduce_result", data)), allow_nan=False))

@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
@@ -83,8 +83,8 @@ def record_cpus(archive: Path) -> dict[str, str]:
 
 
 def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] | None = None,
-            starts: bool = True, cpu: str | None = None, jobs: int = 1
-            ) -> list[RecheckedSeed]:
+            starts: bool = True, cpu: str | None = None, jobs: int = 1,
+            progress: Callable[[int], Any] | None = None) -> list[RecheckedSeed]:
     """Simulate every committed seed of ``archive`` on its ``set_name`` states again and
     compare with its record; returns the re-simulated seeds.
 
@@ -93,7 +93,9 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
     on this CPU model (or on an unknown one); a record made on another CPU model only
     counts its differing states (``RecheckedSeed.differing``). ``jobs`` > 1 simulates the
     seeds in that many spawned processes of one torch thread each (the records' own setting);
-    the comparison is the same."""
+    the comparison is the same. ``progress`` is called with the number of seeds of each run
+    simulated, as the runs finish (a bar's ``update``; :func:`committed_records` gives the
+    total)."""
     from ltlcert.outputs import cpu_model
 
     archive = Path(archive)
@@ -104,15 +106,22 @@ def recheck(archive: str | Path, set_name: str = "eval", configs: Iterable[str] 
         runs.setdefault(res["run"], []).append(
             (int(res["member"]), int(res["seed"]), res["sets"][set_name], int(res["horizon"])))
     tasks = [(str(archive), run, members, starts) for run, members in runs.items()]
+    tick = progress or (lambda _: None)
     if jobs > 1 and len(tasks) > 1:
         import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(min(jobs, len(tasks)), multiprocessing.get_context("spawn"),
                                  initializer=_one_thread) as pool:
-            per_run = list(pool.map(_simulate_run, tasks))
+            futures = [pool.submit(_simulate_run, t) for t in tasks]
+            for f in as_completed(futures):
+                tick(len(f.result()))
+            per_run = [f.result() for f in futures]
     else:
-        per_run = [_simulate_run(t) for t in tasks]
+        per_run = []
+        for t in tasks:
+            per_run.append(_simulate_run(t))
+            tick(len(per_run[-1]))
     done = {(run, m[0]): sim for (_, run, members, _), sims in zip(tasks, per_run)
             for m, sim in zip(members, sims)}
     sims = [done[res["run"], int(res["member"])] for _, _, res in records]

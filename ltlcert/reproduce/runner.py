@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
+from ltlcert.console import bar
 from ltlcert.errors import ConfigError
 from ltlcert.outputs import atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job, topological
@@ -218,6 +219,12 @@ class _Eta:
         return None if not r else sum(r) / len(r) * _work_units(job)
 
     def line(self, todo: Sequence[Job], running, started: Mapping[str, float]) -> str:
+        left = self.left(todo, running, started)
+        return f"{len(self.finished)}/{self.total} done" + (f", {left}" if left else "")
+
+    def left(self, todo: Sequence[Job], running, started: Mapping[str, float]) -> str:
+        """``~1h20m left`` (``+ k job(s) of a kind not timed yet``), or "" when no job of
+        what remains has been timed."""
         now, left, unknown = time.perf_counter(), 0.0, 0
         for j in [*todo, *running]:
             s = self._seconds(j)
@@ -225,12 +232,10 @@ class _Eta:
                 unknown += 1
             else:
                 left += max(s - (now - started[j.id]), 0.0) if j.id in started else s
-        text = f"{len(self.finished)}/{self.total} done"
-        if left or not unknown:
-            text += f", ~{_duration(left / self.n_jobs)} left"
-            if unknown:
-                text += f" + {unknown} job(s) of a kind not timed yet"
-        return text
+        if not left and unknown:
+            return ""
+        return f"~{_duration(left / self.n_jobs)} left" + (
+            f" + {unknown} job(s) of a kind not timed yet" if unknown else "")
 
 
 def _duration(seconds: float) -> str:
@@ -277,6 +282,11 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
     started: dict[str, float] = {}
     budget = len(todo) if limit is None else int(limit)
     eta = _Eta(work, order, finished, be.n_jobs)
+    # The bar's ETA is _Eta's (seconds per step of the finished jobs of each kind), not
+    # tqdm's jobs per second: one training job takes as long as hundreds of evaluations.
+    jobs_bar = bar(len(order), desc="reproduce", unit="job", initial=len(finished),
+                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} jobs "
+                              "[{elapsed}{postfix}]")
     try:
         while todo or running:
             failed_ids = set(rep.failed) | set(rep.blocked)
@@ -306,7 +316,12 @@ def run_jobs(jobs: Sequence[Job], work: str | os.PathLike, *, backend: str = "in
                 else:
                     rep.failed[j.id] = f"{type(value).__name__}: {value}"
                     log(f"FAILED {j.id}: {rep.failed[j.id]}")
+                jobs_bar.update(1)
+                left = eta.left(todo, running.values(), started)
+                jobs_bar.set_postfix_str(", ".join(
+                    x for x in (left, f"{len(rep.failed)} failed" if rep.failed else "") if x))
     finally:
+        jobs_bar.close()
         be.close()
     rep.blocked += [j.id for j in todo if j.id not in rep.blocked and limit is None]
     rep.wall_s = round(time.perf_counter() - t0, 2)

@@ -154,13 +154,14 @@ def _float64_actor(actor) -> Callable[[np.ndarray, int], np.ndarray]:
 
 
 def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | None = None,
-            arithmetic: str = "float32") -> dict[str, np.ndarray]:
+            arithmetic: str = "float32", progress: Callable[[int], Any] | None = None
+            ) -> dict[str, np.ndarray]:
     """Run every member from every state of ``states`` (n, 3) for ``horizon`` steps.
 
     ``arithmetic`` is that of the actor: "float32" as the env and ``DDPG.act`` run it, or
     "float64", the same weights on the float64 observation (the controller that
     ``ltlcert certify --arithmetic float64`` certifies). ε-jumps are ranked by the critic in
-    float32 either way.
+    float32 either way. ``progress`` is called with 1 after every step (a bar's ``update``).
 
     Returns arrays with leading dims (S, n): ``states`` (…, H+1, 3), ``q`` (…, H+1),
     ``hits`` (…, H, m) — edge of F_i taken at step t —, ``trap`` (…, H), ``accepting`` (…, H).
@@ -200,6 +201,8 @@ def rollout(agent: DDPG, task, states: np.ndarray, horizon: int, *, q0: int | No
         hits[:, t] = acc[:, q_before, info["label"]].T
         trap[:, t] = info["trap"]
         traj[:, t + 1], qs[:, t + 1] = env.state, env.q
+        if progress is not None:
+            progress(1)
     shape = (S, n)
     return {"states": traj.reshape(*shape, horizon + 1, 3), "q": qs.reshape(*shape, -1),
             "hits": hits.reshape(*shape, horizon, -1), "trap": trap.reshape(*shape, -1),
@@ -258,7 +261,8 @@ def success_criterion(hits: np.ndarray, trap: np.ndarray, rounds: int | None = N
 
 def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed: int = 0,
              states: np.ndarray | None = None, seeds: list[int] | None = None,
-             arithmetic: str = "float32") -> EvalResult:
+             arithmetic: str = "float32", progress: Callable[[int], Any] | None = None
+             ) -> EvalResult:
     """Success of every member of ``agent`` from a fixed set of initial states.
 
     Parameters
@@ -270,6 +274,7 @@ def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed
     horizon : closed-loop steps H (the success criterion is in the module docstring).
     seeds : labels of the members for reports (default 0..S−1).
     arithmetic : of the actor, "float32" (the env's) or "float64" (see :func:`rollout`).
+    progress : called with 1 after every closed-loop step (see :func:`rollout`).
 
     Returns
     -------
@@ -281,7 +286,7 @@ def evaluate(agent: DDPG, task, *, n_initial: int = 30, horizon: int = 600, seed
         raise ConfigError(f"evaluation horizon must be ≥ 2, got {horizon}")
     if states is None:
         states = initial_states(task.workspace, n_initial, seed)
-    r = rollout(agent, task, states, horizon, arithmetic=arithmetic)
+    r = rollout(agent, task, states, horizon, arithmetic=arithmetic, progress=progress)
     trapped = r["trap"].any(axis=2)
     acc = r["accepting"]
     first = np.where(acc.any(axis=2), acc.argmax(axis=2), -1)

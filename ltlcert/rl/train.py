@@ -70,6 +70,7 @@ import numpy as np
 import torch
 
 from ltlcert.config import build_task, check_seed_range
+from ltlcert.console import get_logger
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.outputs import (atomic_file, atomic_write_text, locked_dir, run_metadata,
                              with_schema)
@@ -91,6 +92,8 @@ DIAGNOSTICS_EVERY = 1000
 #: Default steps between two evaluations of progress.csv.
 PROGRESS_EVERY = 25_000
 METHODS = ("fixed", "uniform")
+
+log = get_logger(__name__)
 
 
 @dataclass
@@ -270,6 +273,8 @@ def train(cfg, method: str | None = None, steps: int | None = None, seed: int | 
             guided.warm_start(agent, cfg.guidance.bc_steps, dcfg.batch_size, seed)
         segments = _Segments(run_dir, meta, loop.t)
         segments.write(loop.t)
+        log.info("training %s (%s) to %d steps × %d seed(s) in %s%s", cfg.name, method, steps,
+                 n_seeds, run_dir, f", resumed at step {loop.t}" if loop.t else "")
 
         def save() -> None:
             _save(ckpt, run_dir, agent, buffer, env, rng, gen, noise, loop)
@@ -673,9 +678,9 @@ def _one_line(e: BaseException) -> str:
 def _progress(enabled: bool, steps: int, start: int):
     if not enabled:
         return None
-    from tqdm import tqdm
+    from ltlcert.console import bar
 
-    return tqdm(total=steps, initial=start, unit="step", dynamic_ncols=True, smoothing=0.05)
+    return bar(steps, desc="train", unit="step", enabled=True, initial=start, smoothing=0.05)
 
 
 def _show(bar, loop: _Loop) -> None:

@@ -30,7 +30,8 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
         assert main(ARGS + ["--out", str(out), "--work", str(work)]) == 0
     finally:
         os.umask(umask)
-    text = capsys.readouterr().out
+    cap = capsys.readouterr()
+    text = cap.out
     assert len(saved) == 3 and all(n.startswith(".") and ".tmp" in n for n in saved)
     assert [p.name for p in out.glob(".*")] == [".ltlcert.lock"]     # no temp file left
     for p in [*(q for q in out.iterdir() if q.is_file() and q.name != ".ltlcert.lock"),
@@ -38,7 +39,9 @@ def test_quick_run_end_to_end(tmp_path, capsys, monkeypatch):
         assert stat.S_IMODE(p.stat().st_mode) == 0o644, p      # not mkstemp's 0600
     assert (f"wrote into {out}: summary.json, tables.md, run.json, figure1_trajectories.png, "
             f"figure2_learning_curves.png, figure3_success.png") in text
-    assert text.count("QUICK RUN — reduced budget, not the paper's numbers") == 2
+    # the label above the table (stdout) and the warning when the run starts (stderr)
+    assert text.count("QUICK RUN — reduced budget, not the paper's numbers") == 1
+    assert "warning: QUICK RUN — reduced budget, not the paper's numbers" in cap.err
     assert "example2        uniform" in text and "0 failed" in text
     s = json.loads((out / "summary.json").read_text())
     assert s["schema"] == "ltlcert.summary/1"
