@@ -72,7 +72,7 @@ def _run(args) -> int:
     from ltlcert.reproduce.manifest import MANIFEST_NAME, verify_archive
 
     archive = _archive(args.archive)
-if not (archive / "jobs").is_dir():
+    if not (archive / "jobs").is_dir():
         raise ConfigError(f"{archive}: no committed evaluation records (no jobs/); is this "
                           f"the archive of a reproduction?")
     log.info("%s: %d files match %s", archive, verify_archive(archive), MANIFEST_NAME)
