@@ -19,13 +19,28 @@ import pytest
 from ltlcert.cli import main
 
 RESULTS = Path(__file__).resolve().parents[2] / "experiments" / "results"
-REPORTS = sorted(p.parent for p in RESULTS.rglob("run.json")
-                 if (p.parent / "archive").is_dir() and "archive" not in p.parent.parts[-1:])
+ALL_REPORTS = sorted(p.parent for p in RESULTS.rglob("run.json")
+                     if (p.parent / "archive").is_dir() and "archive" not in p.parent.parts[-1:])
+#: Reports kept as they were made under rules that changed since (their FROZEN file says
+#: which, and since which commit): today's plan names other jobs, so they cannot regenerate.
+FROZEN = [r for r in ALL_REPORTS if (r / "FROZEN").is_file()]
+REPORTS = [r for r in ALL_REPORTS if r not in FROZEN]
+
+
+@pytest.mark.parametrize("report", FROZEN, ids=lambda d: str(d.relative_to(RESULTS.parent)))
+def test_a_frozen_report_says_why_and_keeps_its_verified_archive(report):
+    import re
+
+    from ltlcert.reproduce.manifest import verify_archive
+
+    why = (report / "FROZEN").read_text()
+    assert re.search(r"commit [0-9a-f]{7,}", why) and "since" in why.lower()
+    assert verify_archive(report / "archive") > 0
 
 
 def test_every_report_with_an_archive_is_checked():
-    assert RESULTS in REPORTS
-    for report in REPORTS:
+    assert RESULTS in REPORTS and len(FROZEN) <= 5
+    for report in ALL_REPORTS:
         assert (report / "plan.toml").is_file(), f"{report} has an archive but no plan.toml"
 
 

@@ -210,14 +210,14 @@ def test_set_takes_dotted_experiment_keys_and_bare_ddpg_keys():
         build_jobs(plan_from_args(bad))     # example3_case1 has on_regress = "trap"
 
 
-def test_record_version_3_only_where_traces_are_not_cut_at_first_acceptance():
+def test_record_version_4_only_for_recurrence_tasks():
     # The paper's co-safety configs keep version 2 (their committed records keep their keys);
-    # the patrol's traces now span the horizon, so its evaluations are new jobs.
+    # the patrol's traces span the horizon (3) and succeed on >= 3 rounds (4): new jobs.
     jobs = build_jobs(Plan(configs=("example1", "example5_patrol"), seeds=1))
     versions = {j.id: j.params["record_version"] for j in jobs if j.kind == "evaluate"}
     assert versions == {"evaluate/example1/fixed/s0": 2, "evaluate/example1/uniform/s0": 2,
-                        "evaluate/example5_patrol/fixed/s0": 3,
-                        "evaluate/example5_patrol/uniform/s0": 3}
+                        "evaluate/example5_patrol/fixed/s0": 4,
+                        "evaluate/example5_patrol/uniform/s0": 4}
 
 
 def test_only_selects_matching_jobs_and_their_dependencies():
