@@ -53,7 +53,10 @@ def _row(run: Path) -> dict:
     rates = [prog[k][step] for k in sorted(prog)]
     config, method = meta["experiment"]["name"], meta["method"]
     base = _baseline(config, method, step)
-    return {"run": run.name, "config": config, "method": method, "variant": variant_of(meta),
+    # "+": the working tree had uncommitted changes when the run's config.json was written
+    commit = (meta.get("git_commit") or "")[:7] + ("+" if meta.get("git_dirty") else "")
+    return {"run": run.name, "commit": commit,
+            "config": config, "method": method, "variant": variant_of(meta),
             "step": step, "seeds": sorted(prog), "success": rates,
             "mean": statistics.fmean(rates), "std": statistics.stdev(rates),
             "unguided_success": base,
@@ -65,13 +68,14 @@ def _pct(x: float | None) -> str:
 
 
 def _table(rows: list[dict]) -> str:
-    lines = ["| config | method | variant | step | seeds (success) | mean ± std | unguided "
-             "at that step (reproduction) |", "|---|---|---|---:|---|---|---|"]
+    lines = ["| run | commit | config | method | variant | step | seeds (success) | mean ± std "
+             "| unguided at that step (reproduction) |", "|---|---|---|---|---|---:|---|---|---|"]
     for r in rows:
         seeds = ", ".join(f"{100 * x:.0f}" for x in r["success"])
         base = (", ".join(f"{100 * x:.0f}" for x in r["unguided_success"]) +
                 f" (mean {_pct(r['unguided_mean'])})") if r["unguided_success"] else "–"
-        lines.append(f"| {r['config']} | {r['method']} | {r['variant']} | {r['step']:,} | "
+        lines.append(f"| {r['run']} | {r['commit']} | {r['config']} | {r['method']} | "
+                     f"{r['variant']} | {r['step']:,} | "
                      f"{seeds} | {_pct(r['mean'])} ± {100 * r['std']:.1f} | {base} |")
     return "\n".join(lines)
 
@@ -86,7 +90,10 @@ def main() -> None:
     for work in args.work:
         for run in sorted(p.parent for p in Path(work).glob("*/checkpoint.pt")):
             meta = json.loads((run / "config.json").read_text())
-            ldba = build_task(config_from_dict(meta["experiment"])).ldba
+            # the automaton does not depend on [guidance], which the runs made under the
+            # positional-construction bug recorded out of range (README.md): leave it out
+            task_only = {k: v for k, v in meta["experiment"].items() if k != "guidance"}
+            ldba = build_task(config_from_dict(task_only)).ldba
             export_run(run, runs_out / run.name, ldba)
     write_manifest(out / "archive")      # the archive's SHA-256 manifest (docs/robustness.md)
     rows = [_row(r) for r in sorted(runs_out.iterdir()) if (r / "policy.npz").exists()]

@@ -430,3 +430,27 @@ def test_cloning_weight_zero_is_plain_ddpg_and_positive_pulls_to_the_demos():
     obs = batch().obs
     gap = lambda agent: float((agent.act(obs) - 0.9).abs().mean())  # noqa: E731
     assert gap(pulled) < gap(plain)
+
+
+def test_committed_screening_claims():
+    """The screening numbers that docs/guidance.md, the README and the screening's README
+    state are those of the committed screening.json."""
+    from pathlib import Path
+    import json
+
+    root = Path(__file__).resolve().parents[2]
+    rows = {r["run"]: r for r in json.loads(
+        (root / "experiments/results/guided/screen/screening.json").read_text())["runs"]}
+    pct = lambda x: f"{100 * x:.1f}%"  # noqa: E731
+    docs = (root / "docs/guidance.md").read_text()
+    screen = (root / "experiments/results/guided/screen/README.md").read_text()
+    for run in ("ex3c1-qbc", "ex3c1-shape", "ex3c1-explore", "ex3c1-demo"):
+        assert pct(rows[run]["mean"]) in docs and pct(rows[run]["mean"]) in screen, run
+    assert pct(rows["ex3c1-qbc"]["unguided_mean"]) == "20.0%"
+    assert max(rows[r]["mean"] for r in rows if r.startswith("ex3c1")) == rows["ex3c1-qbc"]["mean"]
+    best = rows["patrol-all"]["success"]
+    assert sorted(best)[:2] == [0.0, 0.0] and round(100 * max(best)) == 77
+    assert all(max(rows[r]["success"]) == 0 for r in rows
+               if r.startswith("patrol") and r != "patrol-all")
+    readme = (root / "README.md").read_text()
+    assert "1 seed of 3 (77%)" in readme and f"{100 * rows['ex3c1-qbc']['mean']:.0f}%" in readme
