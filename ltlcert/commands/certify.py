@@ -91,6 +91,9 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import time
+
+    t0 = time.perf_counter()          # the budget counts from here (issue 27 item 5)
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.outputs import output_dir
@@ -99,14 +102,12 @@ def run(args) -> int:
     from ltlcert.verify.controllers import PolicyController, simulate
     from ltlcert.verify.refine import certify_controller
 
-    import time
-
     import numpy as np
 
+    from ltlcert.errors import BudgetExceeded
     from ltlcert.verify.steepness import local_gain
     from ltlcert.verify.threads import single_thread
 
-    t0 = time.perf_counter()
     single_thread()       # torch and BLAS (ltlcert.verify.threads)
     src = Path(args.run)
     run_dir = src if src.is_dir() else src.parent
@@ -131,11 +132,21 @@ def run(args) -> int:
                             member=args.member, method=args.method,
                             arithmetic=args.arithmetic)
     sets = evaluation_sets(cfg, task, args.n_tight)
-    # the final simulations first: the search gets what is left of the budget
-    success = {k: simulate(ctrl, task, v, horizon) for k, v in sets.items()}
+    # the final simulations first: the search gets what is left of the budget. They cannot
+    # be cut short (a certified start must be simulated), so a budget they overrun stops
+    # the command with BudgetExceeded before anything is proved.
+    end = t0 + budget - _reserve(engine_name)
+    try:
+        success = {k: simulate(ctrl, task, v, horizon, deadline=end) for k, v in sets.items()}
+    except BudgetExceeded as err:
+        raise BudgetExceeded(f"--budget {budget:g} s: {err}; nothing is certified — raise "
+                             "--budget or lower --n-tight") from None
     first = next(iter(sets))
-    gain = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
-    left = budget - (time.perf_counter() - t0) - _RESERVE
+    now = time.perf_counter()
+    # the local gain is a diagnostic: at most a tenth of what is left, over the steps done
+    gain = {"set": first, **local_gain(ctrl, task, sets[first], horizon,
+                                       deadline=now + 0.1 * max(end - now, 0.0))}
+    left = end - time.perf_counter()
 
     def progress(entry):
         if not args.json and "pass" in entry:      # the region engine's batches
@@ -153,7 +164,7 @@ def run(args) -> int:
     regions = None
     if engine == "regions":
         regions, cert = _regions(args, ctrl, task, cfg, src, (g.nx, g.ny, g.nt), horizon,
-                                 t0, budget, progress)
+                                 end, budget, progress)
     elif engine in ("tubes", "zonotopes"):
         from ltlcert.verify.tubes import certify_tubes
 
@@ -216,14 +227,22 @@ def run(args) -> int:
     return 0
 
 
-#: Seconds of the budget kept for writing certify.json and drawing the figures.
-_RESERVE = 3.0
+#: Seconds of the budget kept for what follows the search: summarising, writing
+#: certify.json and drawing certify.png (measured 8.4 s for a 9,600-leaf partition, 3.2 s of
+#: it importing matplotlib, on a share of a core busy with two trainings), and for the
+#: region engine regions.png too (4.4 s more, measured alike).
+_RESERVE = {"regions": 15.0}
+_RESERVE_DEFAULT = 10.0
 
 
-def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
+def _reserve(engine: str) -> float:
+    return _RESERVE.get(engine, _RESERVE_DEFAULT)
+
+
+def _regions(args, ctrl, task, cfg, src, grid, horizon, end, budget, progress):
     """The region engine, its volumes against the abstraction's satisfiable cells, and the
     simulation of ``--samples`` states in the certified sets (a certified one that fails
-    raises SoundnessError), within what is left of the budget."""
+    raises SoundnessError), all before ``end`` (``time.perf_counter()``)."""
     import time
 
     from ltlcert.errors import SoundnessError
@@ -231,8 +250,10 @@ def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
     from ltlcert.verify.regions import (certified_sets, certify_regions, region_volumes,
                                         satisfiable_cells)
 
-    end = t0 + budget - _RESERVE
-    cells, sat = satisfiable_cells(cfg, task)
+    # the abstraction's satisfiable set (the volumes' denominator; ~16 s on a busy core for
+    # example 1): at most a quarter of what is left, else the volumes go without it
+    cells, sat = satisfiable_cells(cfg, task, deadline=time.perf_counter()
+                                   + 0.25 * max(end - time.perf_counter(), 0.0))
     # a tenth of what is left (at least 5 s where the budget allows) for the sampled check
     search_end = end - max(min(5.0, 0.5 * (end - time.perf_counter())),
                            0.1 * (end - time.perf_counter()))
@@ -255,7 +276,8 @@ def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
     return {"sets": records, "volumes": region_volumes(cert, cells, sat),
             "satisfiable": {"grid": [int(n) for n in cells.shape],
                             "what": "Pmax > 0 of the grid abstraction "
-                                    "(ltlcert.certify.paper.config_instance)"},
+                                    "(ltlcert.certify.paper.config_instance)",
+                            "computed": sat is not None},
             "check": check,
             "policy_sha256": policy_digest(policy) if policy.is_file() else None}, cert
 

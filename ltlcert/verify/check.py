@@ -195,26 +195,29 @@ def sample_sets(controller, task, sets: dict[str, np.ndarray], horizon: int, sam
                 seed: int = 0, deadline: float = np.inf, chunk: int = 20000) -> dict:
     """Simulate ``samples`` states drawn uniformly in the sets (round robin over the sets),
     each from its set's (q, V full); a state that does not enter the sink within its set's k
-    is a violation. Stops at ``deadline``; returns the counts and the first violations."""
+    is a violation. Stops at ``deadline`` (the states still open then are not counted);
+    returns the counts and the first violations."""
     from ltlcert.verify.regions import time_to_accept
 
     m = len(sets["k"])
     rng = np.random.default_rng(seed)
     tables_q = _q_of(task)
-    done, bad, first = 0, 0, []
+    done, decided, bad, first = 0, 0, 0, []
     if not m:
         return {"samples": 0, "violations": 0, "first_violations": []}
     while done < samples and time.perf_counter() < deadline:
         n = min(chunk, samples - done)
         idx = (np.arange(done, done + n)) % m
         pts = rng.uniform(sets["lo"][idx], sets["hi"][idx])
-        t = time_to_accept(controller, task, pts, tables_q[sets["state"][idx]], horizon)
-        fail = np.flatnonzero(t > sets["k"][idx])
+        t = time_to_accept(controller, task, pts, tables_q[sets["state"][idx]], horizon,
+                           deadline)
+        fail = np.flatnonzero(t > sets["k"][idx])      # NaN (cut by the deadline): no verdict
         bad += len(fail)
         first += [{"set": int(idx[i]), "state": pts[i].tolist(), "steps": float(t[i])}
                   for i in fail[:max(0, 5 - len(first))]]
+        decided += int((~np.isnan(t)).sum())
         done += n
-    return {"samples": int(done), "violations": int(bad), "first_violations": first}
+    return {"samples": int(decided), "violations": int(bad), "first_violations": first}
 
 
 def _q_of(task) -> np.ndarray:

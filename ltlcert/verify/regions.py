@@ -115,7 +115,8 @@ def propagate(net: ReluNetwork, n_q: int, m: int, tables: AutomatonTables, lo: n
     ``split_width`` (x, y, θ), or when more than ``max_unstable`` hidden ReLUs are unstable
     on it and it is wider than an eighth of ``split_width``; a set is given up with more
     than ``max_pieces`` pieces, a piece wider than ``max_extent``, or pieces still open after
-    ``max_steps`` steps or at ``deadline`` (``time.perf_counter()``)."""
+    ``max_steps`` steps or at ``deadline`` (``time.perf_counter()``, looked at before each
+    step and between chunks of a step; the sets already proved keep their proof)."""
     n = len(lo)
     scale = np.asarray(split_width, dtype=float)
     limit = np.asarray(limit, dtype=float)
@@ -174,7 +175,11 @@ def propagate(net: ReluNetwork, n_q: int, m: int, tables: AutomatonTables, lo: n
         s = tables.state_of_slot(slot[piece])
         fixed = _fixed_part(tables.q_of[s], tables.v_of[s], n_q, m)
         cs, gs, us = [], [], []
+        cut = False
         for a in range(0, len(piece), chunk):
+            if a and time.perf_counter() > deadline:   # within a step too (issue 27 item 5)
+                cut = True
+                break
             b = slice(a, a + chunk)
             unstable: list = []
             c2, g2 = closed_loop_zonotope(net, fixed[b], c[piece[b]], G[piece[b]],
@@ -183,6 +188,9 @@ def propagate(net: ReluNetwork, n_q: int, m: int, tables: AutomatonTables, lo: n
             cs.append(c2)
             gs.append(g2)
             us.append(np.sum(unstable, axis=0) if unstable else np.zeros(len(c2)))
+        if cut:             # the sets whose every piece closed before the cut keep their proof
+            give_up(owner[piece], _BUDGET)
+            break
         c, G, u = np.concatenate(cs), np.concatenate(gs), np.concatenate(us)
         slot, owner = tgt, owner[piece]
         hlo, hhi = hull(c, G)
@@ -211,11 +219,11 @@ def certifiable_states(tables: AutomatonTables) -> np.ndarray:
     return s[~tables.trap[:tables.n_s] & ~tables.sink[:tables.n_s] & (tables.v_of == full)]
 
 
-def time_to_accept(controller, task, states: np.ndarray, q: np.ndarray, horizon: int
-                   ) -> np.ndarray:
+def time_to_accept(controller, task, states: np.ndarray, q: np.ndarray, horizon: int,
+                   deadline: float = np.inf) -> np.ndarray:
     """(n,) the step at which the closed loop from ``states`` (n, 3) in automaton state q
     (n,), V full, enters the accepting sink (∞: a trap, or not within ``horizon`` − 1
-    steps)."""
+    steps; NaN: still open when ``time.perf_counter()`` passed ``deadline``)."""
     from ltlcert.envs.product_env import ProductEnv
 
     tables = AutomatonTables.from_task(task)
@@ -231,6 +239,9 @@ def time_to_accept(controller, task, states: np.ndarray, q: np.ndarray, horizon:
     out[~open_] = 0.0
     for t in range(horizon - 1):
         if not open_.any():
+            break
+        if time.perf_counter() > deadline:
+            out[open_] = np.nan
             break
         a = controller.actions(obs, env.state, env.q, env.v)
         obs, _, _, _, info = env.step(np.asarray(a, dtype=np.float64))
@@ -264,23 +275,31 @@ def _partition_cover(part: Partition, steps: np.ndarray, col_of: np.ndarray, cel
     return cover
 
 
-def _simulate_tiles(controller, task, tables, lo, hi, states, horizon, samples, rng):
+def _simulate_tiles(controller, task, tables, lo, hi, states, horizon, samples, rng,
+                    deadline: float = np.inf, chunk: int = 2000):
     """(L, S) largest simulated time to the sink over the points of each box [lo, hi]
-    (its centre and ``samples`` − 1 uniform ones; ∞: one fails), and (L, S) whether some
-    point succeeded."""
+    (its centre and ``samples`` − 1 uniform ones; ∞: one fails; NaN: not simulated before
+    ``deadline``), and (L, S) whether some point succeeded. Boxes are simulated ``chunk``
+    at a time, so that a deadline leaves the boxes simulated before it decided."""
     n = len(lo)
     pts = np.concatenate([0.5 * (lo + hi)[:, None],
                           rng.uniform(lo[:, None], hi[:, None], (n, max(samples - 1, 0), 3))],
                          axis=1)
-    flat = pts.reshape(-1, 3).copy()
-    flat[:, 2] = np.where(flat[:, 2] >= np.pi, flat[:, 2] - 2 * np.pi, flat[:, 2])
-    worst = np.zeros((n, len(states)))
+    flat = pts.reshape(n, -1, 3).copy()
+    flat[..., 2] = np.where(flat[..., 2] >= np.pi, flat[..., 2] - 2 * np.pi, flat[..., 2])
+    worst = np.full((n, len(states)), np.nan)
     some = np.zeros((n, len(states)), dtype=bool)
-    for j, s in enumerate(states):
-        t = time_to_accept(controller, task, flat, np.full(len(flat), tables.q_of[s]),
-                           horizon).reshape(n, -1)
-        worst[:, j] = t.max(axis=1)
-        some[:, j] = np.isfinite(t).any(axis=1)
+    for a in range(0, n, chunk):
+        b = slice(a, min(a + chunk, n))
+        p = flat[b].reshape(-1, 3)
+        for j, s in enumerate(states):
+            if time.perf_counter() > deadline:
+                return worst, some
+            t = time_to_accept(controller, task, p, np.full(len(p), tables.q_of[s]), horizon,
+                               deadline).reshape(b.stop - a, -1)
+            # NaN (a point still open at the deadline) makes the box's worst NaN: undecided
+            worst[b, j] = np.where(np.isnan(t).any(axis=1), np.nan, t.max(axis=1))
+            some[b, j] = np.isfinite(t).any(axis=1)
     return worst, some
 
 
@@ -294,7 +313,8 @@ def certify_regions(controller, task, *, grid: tuple[int, int, int] = (20, 20, 1
                     progress: Callable[[dict], None] | None = None) -> Certificate:
     """Certify tiles of ``grid`` for every :func:`certifiable_states` state (module
     docstring). ``budget`` seconds (or the absolute ``deadline``, ``time.perf_counter()``)
-    bound the search; what is proved when it runs out is kept. ``passes``: rounds over the
+    bound the whole call, the simulation of the tiles included: tiles not simulated by then
+    stay unknown (``pairs_not_simulated``), and what is proved when it runs out is kept. ``passes``: rounds over the
     pairs not yet proved (a later round can land in tiles proved after the first try).
     ``within`` = (lo, hi) (3,) each: only the tiles whose centre lies in that box are
     certified (the others stay unknown; the volumes are still over all of X)."""
@@ -317,26 +337,28 @@ def certify_regions(controller, task, *, grid: tuple[int, int, int] = (20, 20, 1
     rng = np.random.default_rng(seed)
     part = Partition.grid(bounds, grid)
     sim = (controller, task, tables)
-    worst, some = _simulate_tiles(*sim, part.lo, part.hi, states, horizon, samples, rng)
+    worst, some = _simulate_tiles(*sim, part.lo, part.hi, states, horizon, samples, rng,
+                                  deadline)
     for _ in range(int(refine)):
-        mixed = np.flatnonzero((~np.isfinite(worst) & some).any(axis=1))
-        if not len(mixed):
+        mixed = np.flatnonzero((np.isinf(worst) & some).any(axis=1))
+        if not len(mixed) or time.perf_counter() > deadline:
             break
         part, origin = part.split(mixed)
         kept, new = origin[origin >= 0], np.flatnonzero(origin < 0)
         w2, s2 = _simulate_tiles(*sim, part.lo[new], part.hi[new], states, horizon,
-                                 samples, rng)
+                                 samples, rng, deadline)
         worst, some = np.concatenate([worst[kept], w2]), np.concatenate([some[kept], s2])
     L = part.n_leaves
     steps = np.full((L, len(live)), np.inf)
     refuted = np.zeros((L, len(live)), dtype=bool)
-    refuted[:, col_of[states]] = ~np.isfinite(worst)
+    refuted[:, col_of[states]] = np.isinf(worst)
     if within is not None:
         centre = 0.5 * (part.lo + part.hi)
         outside = ~((centre >= np.asarray(within[0])) & (centre <= np.asarray(within[1]))
                     ).all(axis=1)
         worst[outside] = np.inf
         refuted[outside] = False
+    unsimulated = int(np.isnan(worst).sum())        # the deadline came first: unknown
     leaf, j = np.nonzero(np.isfinite(worst))
     order_ = np.argsort(worst[leaf, j], kind="stable")
     pair_leaf, pair_state, pair_t = leaf[order_], states[j[order_]], worst[leaf, j][order_]
@@ -391,7 +413,8 @@ def certify_regions(controller, task, *, grid: tuple[int, int, int] = (20, 20, 1
                      "within": None if within is None else [list(map(float, w))
                                                             for w in within],
                      "states": [int(s) for s in states], "leaves": int(L),
-                     "pairs": int(len(pair_leaf) + refuted.sum()),
+                     "pairs": int(len(pair_leaf) + refuted.sum() + unsimulated),
+                     "pairs_not_simulated": unsimulated,
                      "pairs_refuted_in_simulation": int(refuted.sum()),
                      "pairs_tried": int(tried.sum()),
                      "pairs_not_tried": int((~tried).sum()),
@@ -417,10 +440,51 @@ def certified_sets(cert: Certificate) -> list[dict]:
     return out
 
 
-def satisfiable_cells(cfg, task, grid=(40, 40, 24)) -> tuple[Partition, np.ndarray]:
+def satisfiable_cells(cfg, task, grid=(40, 40, 24), deadline: float = np.inf
+                      ) -> tuple[Partition, np.ndarray | None]:
     """The cells of the grid abstraction (``ltlcert.certify.paper.config_instance``, the
     crossval grid) and (cells, n_q) whether Pmax > 0 at (cell, q, V full): the set the
-    abstraction says is satisfiable."""
+    abstraction says is satisfiable. With a finite ``deadline`` (``time.perf_counter()``)
+    it is computed in a forked process that is ended at the deadline; then the mask is
+    None (not computed within the budget)."""
+    b = task.workspace.bounds
+    part = Partition.grid((b.xmin, b.xmax, b.ymin, b.ymax), grid)
+    if not np.isfinite(deadline):
+        return part, _satisfiable_mask(cfg, task, grid)
+    import multiprocessing as mp
+
+    left = deadline - time.perf_counter()
+    if left <= 0:
+        return part, None
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_send_mask, args=(send, cfg, task, grid), daemon=True)
+    proc.start()
+    send.close()
+    try:
+        mask = recv.recv() if recv.poll(max(left, 0.0)) else None
+    except EOFError:        # the child died without an answer
+        mask = None
+    finally:
+        if proc.is_alive():
+            proc.kill()
+        proc.join()
+        recv.close()
+    if isinstance(mask, BaseException):
+        raise mask
+    return part, mask
+
+
+def _send_mask(conn, cfg, task, grid) -> None:
+    try:
+        conn.send(_satisfiable_mask(cfg, task, grid))
+    except BaseException as err:  # noqa: BLE001  (handed to the parent, raised there)
+        conn.send(err)
+    finally:
+        conn.close()
+
+
+def _satisfiable_mask(cfg, task, grid) -> np.ndarray:
     from ltlcert.abstraction.grid import Grid
     from ltlcert.certify.audit import _pmax_values
     from ltlcert.certify.paper import config_instance
@@ -435,7 +499,7 @@ def satisfiable_cells(cfg, task, grid=(40, 40, 24)) -> tuple[Partition, np.ndarr
     for q in range(n_q):
         x = inst.prod.index(cells, np.full(len(cells), q), None)
         sat[:, q] = (x >= 0) & (pmax[np.maximum(x, 0)] > 0)
-    return Partition.grid((b.xmin, b.xmax, b.ymin, b.ymax), grid), sat
+    return sat
 
 
 def region_volumes(cert: Certificate, cells: Partition | None = None,
@@ -453,7 +517,7 @@ def region_volumes(cert: Certificate, cells: Partition | None = None,
                "certified_volume": float(vol[cert.certified[:, col]].sum()),
                "refuted_volume": float(vol[cert.refuted[:, col]].sum())}
         row["certified_of_free"] = row["certified_volume"] / row["free_volume"]
-        if cells is not None:
+        if cells is not None and sat is not None:
             q = int(t.q_of[s])
             cvol = free_area(cells.lo, cells.hi, cert.regions) * (cells.hi[:, 2] - cells.lo[:, 2])
             row["satisfiable_volume"] = float(cvol[sat[:, q]].sum())

@@ -17,13 +17,17 @@ __all__ = ["local_gain"]
 
 
 def local_gain(controller, task, states: np.ndarray, horizon: int, delta: float = 1e-3,
-               seed: int = 0) -> dict:
+               seed: int = 0, deadline: float = np.inf) -> dict:
     """Percentiles of the gain lower bound along the trajectories from ``states`` (q₀, V
-    full), over every step of the horizon (the simulation's, as ``simulate``'s).
+    full), over every step of the horizon (the simulation's, as ``simulate``'s), or over
+    the steps simulated before ``time.perf_counter()`` passes ``deadline``.
 
-    Returns ``{"delta", "steps", "median", "p90", "p99", "max", "share_above_10"}`` — the
-    last is the share of steps where a δ-move changes an action by more than 10·δ.
+    Returns ``{"delta", "steps", "median", "p90", "p99", "max", "share_above_10",
+    "cut_by_budget"}`` — ``share_above_10`` is the share of steps where a δ-move changes an
+    action by more than 10·δ; ``cut_by_budget``: the deadline stopped the trajectories.
     """
+    import time
+
     from ltlcert.envs.product_env import ProductEnv
 
     rng = np.random.default_rng(seed)
@@ -33,7 +37,11 @@ def local_gain(controller, task, states: np.ndarray, horizon: int, delta: float 
     obs = env.reset(states=states, q=task.ldba.initial)
     gains = []
     alive = np.ones(n, dtype=bool)
-    for _ in range(horizon):
+    cut = False
+    for t in range(horizon):
+        if t and time.perf_counter() > deadline:
+            cut = True
+            break
         s, q, v = env.state.copy(), env.q.copy(), env.v.copy()
         u = rng.normal(size=(n, 3))
         u /= np.linalg.norm(u, axis=1, keepdims=True)
@@ -50,4 +58,5 @@ def local_gain(controller, task, states: np.ndarray, horizon: int, delta: float 
     g = np.concatenate(gains)
     return {"delta": delta, "steps": int(len(g)), "median": float(np.median(g)),
             "p90": float(np.percentile(g, 90)), "p99": float(np.percentile(g, 99)),
-            "max": float(g.max()), "share_above_10": float((g > 10).mean())}
+            "max": float(g.max()), "share_above_10": float((g > 10).mean()),
+            "cut_by_budget": cut}
