@@ -10,10 +10,17 @@ sets, against named peers, and the wall time of certifying one example-1 policy.
 * the zonotope closed-loop step (``ltlcert.verify.zonotopes``: DeepZ through the actor,
   mean-value car step, order reduction) in zonotopes per second, against the box
   mean-value step on the same sets (the peer it replaces);
-* ``ltlcert certify``'s engine on a run directory, if one is given (``--run``).
+* ``ltlcert certify``'s engine on a run directory, if one is given (``--run``);
+* ``--anchor``: a case with a reference answer (issue 27 item 6). The hand-made heading
+  network (``heading_network``, every ReLU stable) on ``F a``, a = [2, 4.5] × [−4.5, 4.5],
+  over the states x ∈ [−1, 2], |θ| ≤ π/2: its true region there is found by simulating a
+  dense uniform sample, and each engine (boxes, zonotopes, regions), given the same budget,
+  is scored by the share of the sample's successful states that its certificate covers
+  (certified/true), next to its wall time. A covered state that fails would be a soundness
+  bug; the count is printed (it must be 0).
 
 Usage: ``python benchmarks/certify.py [--boxes 4096] [--run RUN_DIR --engine zonotopes
---arithmetic float64 --budget 600]``
+--arithmetic float64 --budget 600] [--anchor --anchor-budget 60 --anchor-samples 20000]``
 """
 
 from __future__ import annotations
@@ -46,7 +53,62 @@ def _boxes(n: int, seed: int = 0):
     return c - half, c + half
 
 
-def main() -> None:
+#: The anchor's states: x ∈ [−1, 2], all y, |θ| ≤ π/2 (east of them lies a).
+ANCHOR_BOX = ([-1.0, -5.0, -np.pi / 2], [2.0, 5.0, np.pi / 2])
+
+
+def anchor(budget: float = 60.0, samples: int = 20000, grid=(10, 10, 16), horizon: int = 200,
+           seed: int = 2) -> list[dict]:
+    """Certified/true ratio and wall time of each engine on the anchor (module docstring).
+    Returns one row per engine: engine, seconds, certified (sampled states covered), true
+    (sampled states that succeed), ratio, violations (covered states that fail)."""
+    from ltlcert.envs.task import make_task
+    from ltlcert.envs.workspace import Workspace
+    from ltlcert.verify.controllers import heading_network
+    from ltlcert.verify.regions import certify_regions, time_to_accept
+    from ltlcert.verify.tubes import certify_tubes
+
+    task = make_task("F a", Workspace((-5, 5, -5, 5), {"a": (2.0, 4.5, -4.5, 4.5)}))
+    n_q, m = task.ldba.n_states, task.ldba.n_acc
+    ctrl = PolicyController(heading_network(n_q, m, {0: 0.0}), n_q, m, arithmetic="float64")
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(ANCHOR_BOX[0], ANCHOR_BOX[1], (samples, 3))
+    true = np.isfinite(time_to_accept(ctrl, task, pts, np.zeros(samples, dtype=np.int64),
+                                      horizon))
+    starts = rng.uniform(ANCHOR_BOX[0], ANCHOR_BOX[1], (200, 3))   # as evaluation starts
+    runs = {
+        "boxes": lambda: certify_tubes(ctrl, task, grid=grid, horizon=horizon, budget=budget,
+                                       priority=starts),
+        "zonotopes": lambda: certify_tubes(ctrl, task, grid=grid, horizon=horizon,
+                                           budget=budget, priority=starts, sets="zonotopes",
+                                           start_width=(1e-5,) * 3, max_boxes=32,
+                                           rest=False),
+        "regions": lambda: certify_regions(ctrl, task, grid=grid, horizon=horizon,
+                                           budget=budget, split_width=(0.5, 0.5, 0.2),
+                                           max_pieces=256, passes=1, within=ANCHOR_BOX)}
+    rows = []
+    for name, fn in runs.items():
+        t = time.perf_counter()
+        cert = fn()
+        sec = time.perf_counter() - t
+        cov = cert.covers(pts)
+        rows.append({"engine": name, "seconds": sec, "certified": int((cov & true).sum()),
+                     "true": int(true.sum()), "ratio": float((cov & true).sum() / true.sum()),
+                     "violations": int((cov & ~true).sum())})
+    return rows
+
+
+def print_anchor(rows: list[dict], budget: float, samples: int) -> None:
+    print(f"\nanchor: heading network on F a, x ∈ [−1, 2], |θ| ≤ π/2; true region from "
+          f"{samples:,} sampled states; budget {budget:g} s per engine")
+    print("| engine | certified/true | certified states | violations | seconds |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['engine']} | {r['ratio']:.3f} | {r['certified']:,} of {r['true']:,} | "
+              f"{r['violations']} | {r['seconds']:.1f} |")
+
+
+def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--boxes", type=int, default=4096)
     parser.add_argument("--loop-boxes", type=int, default=128)
@@ -57,8 +119,16 @@ def main() -> None:
     parser.add_argument("--engine", choices=("zonotopes", "tubes", "abstraction"),
                         default="zonotopes")
     parser.add_argument("--arithmetic", choices=("float32", "float64"), default="float64")
-    args = parser.parse_args()
+    parser.add_argument("--anchor", action="store_true",
+                        help="only the anchor: engines scored against a known true region")
+    parser.add_argument("--anchor-budget", type=float, default=60.0)
+    parser.add_argument("--anchor-samples", type=int, default=20000)
+    args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    if args.anchor:
+        print_anchor(anchor(args.anchor_budget, args.anchor_samples), args.anchor_budget,
+                     args.anchor_samples)
+        return
     n, nl = args.boxes, args.loop_boxes
     g = torch.Generator().manual_seed(0)
     actor = BatchedMLP(1, 4 + 3 + 1, 2, (64, 64), "tanh")

@@ -70,6 +70,11 @@ def register(subparsers) -> None:
                         "0.25 0.2)")
     p.add_argument("--max-pieces", type=int, default=128,
                    help="regions: pieces one tile's set may split into (default 128)")
+    p.add_argument("--tile-samples", type=int, default=4, metavar="N",
+                   help="regions: states simulated per tile and automaton state to order "
+                        "and refute the tiles, the centre among them (default 4; the "
+                        "simulation of every tile comes first and takes the budget's "
+                        "largest share on steep policies)")
     p.add_argument("--samples", type=int, default=100_000,
                    help="regions: states simulated inside the certified sets, within the "
                         "budget (default 100000)")
@@ -109,6 +114,9 @@ def run(args) -> int:
     from ltlcert.verify.threads import single_thread
 
     single_thread()       # torch and BLAS (ltlcert.verify.threads)
+    import matplotlib     # the figures' import (3 s on a busy core) before the clock matters
+    matplotlib.use("Agg")
+    import matplotlib.pyplot  # noqa: F401
     src = Path(args.run)
     run_dir = src if src.is_dir() else src.parent
     # A training run's directory takes its certificate; a policy directory (a committed
@@ -161,6 +169,7 @@ def run(args) -> int:
                   f"{entry['seconds']:.0f} s", file=sys.stderr, flush=True)
 
     engine = _engine(args.engine, task)
+    t_search = time.perf_counter()
     regions = None
     if engine == "regions":
         regions, cert = _regions(args, ctrl, task, cfg, src, (g.nx, g.ny, g.nt), horizon,
@@ -185,6 +194,7 @@ def run(args) -> int:
     else:
         cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
                                   horizon=horizon, budget=max(left, 0.0), progress=progress)
+    t_finish = time.perf_counter()
     res = finish_certificate(cert, ctrl, task, sets, horizon, dest, {
         "run": str(src), "member": args.member, "method": args.method, "engine": engine,
         "arithmetic": args.arithmetic,
@@ -198,12 +208,16 @@ def run(args) -> int:
 
         res["regions_figure"] = str(plot_regions(cert, task, dest / "regions.png"))
     res["wall_seconds"] = time.perf_counter() - t0
+    res["phases"] = {"before_search": t_search - t0, "search": t_finish - t_search,
+                     "after_search": time.perf_counter() - t_finish}
     if args.json:
         print(json.dumps(res))
     else:
         print(f"certified: {100 * res['coverage']['certified']:.1f}% of the free workspace "
               f"(q0, V full) in {cert.settings['seconds']:.0f} s "
-              f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget)")
+              f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget: "
+              + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in res["phases"].items())
+              + ")")
         for row in (regions or {}).get("volumes", []):
             sat = row.get("certified_of_satisfiable")
             print(f"q{row['q']}: {100 * row['certified_of_free']:.2f}% of the free volume"
@@ -228,11 +242,11 @@ def run(args) -> int:
 
 
 #: Seconds of the budget kept for what follows the search: summarising, writing
-#: certify.json and drawing certify.png (measured 8.4 s for a 9,600-leaf partition, 3.2 s of
-#: it importing matplotlib, on a share of a core busy with two trainings), and for the
-#: region engine regions.png too (4.4 s more, measured alike).
-_RESERVE = {"regions": 15.0}
-_RESERVE_DEFAULT = 10.0
+#: certify.json and drawing certify.png (measured 2.0 s for a 9,600-leaf partition, on a
+#: share of a core busy with two trainings, matplotlib imported before), and for the region
+#: engine regions.png too (4.4 s more, measured alike); about twice that is kept.
+_RESERVE = {"regions": 12.0}
+_RESERVE_DEFAULT = 5.0
 
 
 def _reserve(engine: str) -> float:
@@ -262,6 +276,7 @@ def _regions(args, ctrl, task, cfg, src, grid, horizon, end, budget, progress):
                            split_width=tuple(_positive(w, "--split-width")
                                              for w in args.split_width),
                            max_pieces=_positive(args.max_pieces, "--max-pieces"),
+                           samples=_positive(args.tile_samples, "--tile-samples"),
                            progress=progress)
     records = certified_sets(cert)
     sets = read_sets(records, cert.tables, task.workspace.bounds.as_tuple(), horizon)

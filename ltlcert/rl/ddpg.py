@@ -35,7 +35,8 @@ import torch
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl.networks import BatchedMLP
 
-__all__ = ["DDPGConfig", "DDPG", "FlatAdam", "ExplorationNoise", "Batch", "MAX_HIDDEN"]
+__all__ = ["DDPGConfig", "DDPG", "FlatAdam", "ExplorationNoise", "Batch", "MAX_HIDDEN",
+           "caps_smoothness"]
 
 #: Widest hidden layer accepted: far above any useful size here (the DDPG paper's is 400),
 #: low enough that a typo like 100000000 is an error, not an out-of-memory crash.
@@ -105,10 +106,21 @@ class DDPGConfig:
     The mode is per CPU thread and torch's worker threads do not inherit it, so it needs
     ``threads = 1``. Written to ``config.json`` only when on (run names of older runs
     stay valid)."""
+    smoothness: float = 0.0
+    """λ_S of the CAPS spatial smoothness term (Mysore et al. 2021) added to the actor's
+    loss: λ_S · (1/N) Σ ‖π(s) − π(s̃)‖² with s̃ = s + σξ, ξ ~ N(0, I) over the whole
+    observation (:func:`caps_smoothness`). It bounds how fast the action changes near the
+    states the actor is trained on, so that its set bounds stay narrow (issue 27 item 3).
+    0 (default): off, bit for bit plain DDPG; like ``flush_denormals`` it is written to
+    ``config.json`` only when on. The noise has its own generator, which checkpoints do not
+    keep: a resumed run with it on draws other noise than an uninterrupted one."""
+    smoothness_sigma: float = 0.05
+    """σ of the CAPS perturbation s̃ = s + σξ (observation units; the car's position is
+    scaled to [−1, 1] in the observation). Used only when ``smoothness`` > 0."""
 
     def __post_init__(self) -> None:
         _check_positive(self, ("tau", "actor_lr", "critic_lr", "noise_sigma", "ou_dt",
-                               "final_init"), allow_zero=("noise_sigma",))
+                               "final_init", "smoothness_sigma"), allow_zero=("noise_sigma",))
         _check_finite(self)
         for key in ("batch_size", "buffer_size", "updates_per_step", "threads"):
             if getattr(self, key) < 1:
@@ -122,6 +134,8 @@ class DDPGConfig:
             raise ConfigError(f"ddpg.tau must lie in (0, 1], got {self.tau}")
         if self.critic_weight_decay < 0 or self.ou_theta < 0:
             raise ConfigError("ddpg.critic_weight_decay and ddpg.ou_theta must be ≥ 0")
+        if self.smoothness < 0:
+            raise ConfigError(f"ddpg.smoothness must be ≥ 0, got {self.smoothness}")
         if not 0.0 <= self.epsilon_explore <= 1.0:
             raise ConfigError(f"ddpg.epsilon_explore must lie in [0, 1], "
                               f"got {self.epsilon_explore}")
@@ -153,13 +167,29 @@ class DDPGConfig:
         return cls(**{k: _coerce(f"ddpg.{k}", v, hints[k]) for k, v in d.items()})
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict (``hidden`` as a list). ``flush_denormals`` appears only when
-        on: it came later, and the run names of ``ltlcert reproduce`` hash this dict."""
+        """Plain JSON-able dict (``hidden`` as a list). ``flush_denormals`` and the
+        smoothness keys appear only when on: they came later, and the run names of
+        ``ltlcert reproduce`` hash this dict."""
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
         if not self.flush_denormals:
             del d["flush_denormals"]
+        if not self.smoothness:
+            del d["smoothness"], d["smoothness_sigma"]
         return d
+
+
+def caps_smoothness(actor, obs: torch.Tensor, pi: torch.Tensor, noise: torch.Tensor,
+                    weight: float, sigma: float
+                    ) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor]:
+    """The CAPS spatial smoothness term (Mysore et al. 2021), L = weight · (1/N) Σ_n
+    ‖π(s_n) − π(s̃_n)‖² per member, s̃ = obs + sigma · noise, and its gradients written out
+    by hand: the forward cache of the actor at s̃, and ∂L/∂(pre-tanh output) at s and at s̃
+    (both (S, N, act_dim)); ``pi`` = π(obs) (S, N, act_dim)."""
+    cache_t: list[torch.Tensor] = []
+    pi_t = actor.forward(obs + sigma * noise, cache_t)
+    diff = (2.0 * weight / obs.shape[1]) * (pi - pi_t)
+    return cache_t, diff * (1.0 - pi * pi), -diff * (1.0 - pi_t * pi_t)
 
 
 def _coerce(key: str, value: Any, hint: Any) -> Any:
@@ -447,7 +477,10 @@ class DDPG:
         if bc_weight and batch.demo is not None:
             d_a = d_a + self._filtered_cloning(batch, pi, q, q_pi[..., 0], bc_weight)
         d_pre = d_a * (1.0 - pi * pi)  # through tanh
-        self.actor.backward([c[:S] for c in a_cache], d_pre, self._actor_grad_views)
+        cache = [c[:S] for c in a_cache]
+        if self.cfg.smoothness:
+            cache, d_pre = self._with_smoothness(batch.obs, pi, cache, d_pre)
+        self.actor.backward(cache, d_pre, self._actor_grad_views)
         if train_actor:    # False: a critic warm start (ltlcert.rl.levers)
             self.actor_opt.step(self._actor_grad_views)
 
@@ -457,6 +490,19 @@ class DDPG:
         return {"critic_loss": (td * td).mean(dim=1), "actor_loss": -q_pi.mean(dim=(1, 2)),
                 "q": q.mean(dim=1), "critic_grad_norm": critic_norm,
                 "actor_grad_norm": _member_norm(self._actor_grad_views)}
+
+    def _with_smoothness(self, obs: torch.Tensor, pi: torch.Tensor, cache: list[torch.Tensor],
+                         d_pre: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """The actor's backward pass with the CAPS term added (:func:`caps_smoothness`):
+        the perturbed batch's cache and gradient are appended along the batch dimension, so
+        one backward pass sums both into the parameters' gradient."""
+        if getattr(self, "_smooth_gen", None) is None:
+            self._smooth_gen = torch.Generator().manual_seed(self.seed + 0x5E00)
+        noise = torch.randn(obs.shape, generator=self._smooth_gen, dtype=obs.dtype)
+        cache_t, d_pi, d_t = caps_smoothness(self.actor, obs, pi, noise,
+                                             self.cfg.smoothness, self.cfg.smoothness_sigma)
+        return ([torch.cat([c, ct], dim=1) for c, ct in zip(cache, cache_t)],
+                torch.cat([d_pre + d_pi, d_t], dim=1))
 
     @staticmethod
     def _filtered_cloning(batch: Batch, pi: torch.Tensor, q_demo: torch.Tensor,

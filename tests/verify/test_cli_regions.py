@@ -53,3 +53,39 @@ def test_check_certificate_names_a_file_that_is_not_one(tmp_path, capsys):
     assert main(["check-certificate", str(p)]) == 2
     err = capsys.readouterr().err
     assert "not an ltlcert.certificate/1 file" in err and len(err.strip().splitlines()) == 1
+
+
+#: How far past --budget the command may end: the work between two looks at the clock (a
+#: simulation step, a chunk of propagation, the figures beyond the measured reserve).
+TOLERANCE = 3.0
+
+
+@pytest.mark.parametrize("engine", ["regions", "zonotopes"])
+def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
+    """Issue 27 item 5: --budget is the command's wall time, writing included; a region
+    certificate cut by it still holds what it proved (the checker accepts it)."""
+    import time
+
+    budget = 30.0
+    t = time.perf_counter()
+    assert main(["certify", str(tiny_run), "--engine", engine, "--grid", "20x20x8",
+                 "--horizon", "30", "--n-tight", "20", "--budget", str(budget),
+                 "--samples", "500", "--arithmetic", "float64",
+                 "--out-dir", str(tmp_path)]) == 0
+    wall = time.perf_counter() - t
+    assert wall <= budget + TOLERANCE, wall
+    data = json.loads((tmp_path / "certify.json").read_text())
+    assert data["settings"]["seconds"] < budget
+    if engine == "regions" and data["regions"]["sets"]:
+        assert main(["check-certificate", str(tmp_path / "certify.json"),
+                     "--samples", "200"]) == 0
+
+
+def test_a_budget_the_evaluation_starts_overrun_is_named(tiny_run, tmp_path, capsys):
+    capsys.readouterr()
+    assert main(["certify", str(tiny_run), "--engine", "regions", "--budget", "1",
+                 "--out-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--budget 1 s" in err and "nothing is certified" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "certify.json").exists()

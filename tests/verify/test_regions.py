@@ -157,3 +157,65 @@ def test_boxes_cover_is_exact():
     assert not boxes_cover(np.array([0.5, 0.2, 0.2]), np.array([2.1, 0.8, 0.8]), blo, bhi)
     gap = np.array([[0, 0, 0], [1, 0, 0.5]], float), np.array([[1, 1, 1], [2, 1, 1]], float)
     assert not boxes_cover(np.array([0.5, 0.2, 0.2]), np.array([1.5, 0.8, 0.8]), *gap)
+
+
+class _Clock:
+    """A stand-in for ``time`` in ``ltlcert.verify.regions``: the time jumps past every
+    deadline once ``cover`` has been asked ``cut_at`` times (at step ``cut_at`` of
+    :func:`propagate`), so a cut lands at a known step whatever the machine's load."""
+
+    def __init__(self, cut_at: int):
+        self.now, self.calls, self.cut_at = 0.0, 0, cut_at
+
+    def perf_counter(self) -> float:
+        return self.now
+
+    def cover(self, lo, hi, state):
+        self.calls += 1
+        if self.calls >= self.cut_at:
+            self.now = 1e9
+        return np.full(len(lo), np.inf)
+
+
+def test_a_deadline_keeps_the_sets_proved_before_it(strip, monkeypatch):
+    """Issue 27 item 5: a propagation cut by the budget keeps every set already proved (with
+    the bound an uncut run gives it) and gives up the others as "budget"."""
+    from ltlcert.verify import regions
+    from ltlcert.verify.regions import REASONS, propagate
+    from ltlcert.verify.tubes import co_safety_tables
+
+    task, ctrl = strip
+    tables = co_safety_tables(task, 200, "test")
+    # east-facing boxes 0.05 wide: near a (x = 1.9) they enter it within a few steps,
+    # farther west they need up to ~35
+    x = np.array([1.9, 1.8, 1.6, 0.0, -1.0, -1.5])
+    lo = np.column_stack([x, np.zeros(6), np.full(6, -0.05)])
+    hi = lo + 0.05
+    args = (ctrl.net, ctrl.n_q, ctrl.m, tables, lo, hi, np.full(6, tables.initial),
+            np.full(6, 199.0))
+    dyn = {"dt": task.dt, "integrator": task.integrator,
+           "bounds": task.workspace.bounds.as_tuple(), "split_width": (0.5, 0.5, 0.2)}
+    full = propagate(*args, lambda lo, hi, s: np.full(len(lo), np.inf), **dyn)
+    assert full.proved.all()
+    clock = _Clock(cut_at=5)
+    monkeypatch.setattr(regions, "time", clock)
+    cut = propagate(*args, clock.cover, deadline=1.0, **dyn)
+    early = full.steps <= 5
+    assert early.any() and (~early).any()
+    assert (cut.proved == early).all()
+    assert (cut.steps[early] == full.steps[early]).all()
+    assert all(REASONS[r] == "budget" for r in cut.reason[~early])
+
+
+def test_a_deadline_in_the_tile_simulation_leaves_tiles_unknown(strip, monkeypatch):
+    """Tiles not simulated before the deadline are neither refuted nor tried."""
+    from ltlcert.verify import regions
+
+    task, ctrl = strip
+    clock = _Clock(cut_at=1)
+    clock.now = 10.0                       # past the deadline from the start
+    monkeypatch.setattr(regions, "time", clock)
+    cert = certify_regions(ctrl, task, grid=(4, 4, 4), horizon=50, deadline=5.0)
+    s = cert.settings
+    assert s["pairs_not_simulated"] == s["pairs"] == 64 and s["pairs_tried"] == 0
+    assert not cert.refuted.any() and not cert.certified.any()
