@@ -115,8 +115,9 @@ class DDPGConfig:
     ``config.json`` only when on. The noise has its own generator, which checkpoints do not
     keep: a resumed run with it on draws other noise than an uninterrupted one."""
     smoothness_sigma: float = 0.05
-    """σ of the CAPS perturbation s̃ = s + σξ (observation units; the car's position is
-    scaled to [−1, 1] in the observation). Used only when ``smoothness`` > 0."""
+    """σ of the CAPS perturbation s̃ = s + σξ, in observation units (x and y in workspace
+    units, cos θ and sin θ, the one-hot and V entries alike). Used only when ``smoothness``
+    > 0."""
 
     def __post_init__(self) -> None:
         _check_positive(self, ("tau", "actor_lr", "critic_lr", "noise_sigma", "ou_dt",

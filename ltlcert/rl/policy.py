@@ -15,6 +15,15 @@ closed loop chooses ε-jumps with it (docs/design.md §8). :func:`export_policy`
 bit for bit what the checkpoint's do (targets = online networks, Adam moments zero: it is for
 evaluation, not for resuming). ``ltlcert.rl.train.load_agent`` accepts such a directory
 wherever it accepts a run directory.
+
+**What is deployed.** :func:`deployed_policy` is the controller to run on the car: member k's
+actor evaluated in **float64** on the float64 observation (x, y, cos θ, sin θ, one-hot q, V
+bits), through the same :func:`~ltlcert.rl.networks.dense_forward` as the verifier's
+network (``ltlcert.verify.network_bounds.ReluNetwork.forward``). It is the controller that
+``ltlcert certify --arithmetic float64`` certifies and ``ltlcert evaluate --arithmetic
+float64`` evaluates. The float32 actor (``DDPG.act`` on the env's float32 observation) is what
+training and the committed evaluation records ran (``make demo`` re-simulates those); a
+certificate's ``arithmetic`` field says which of the two it is about.
 """
 
 from __future__ import annotations
@@ -32,7 +41,8 @@ from ltlcert.errors import ConfigError
 from ltlcert.outputs import atomic_file, atomic_write_text
 from ltlcert.rl.ddpg import DDPG, DDPGConfig
 
-__all__ = ["export_policy", "load_policy", "policy_arrays", "is_exported", "POLICY_FILE"]
+__all__ = ["export_policy", "load_policy", "policy_arrays", "is_exported", "POLICY_FILE",
+           "DeployedPolicy", "deployed_policy"]
 
 POLICY_FILE = "policy.npz"
 _NETS = ("actor", "critic")
@@ -113,3 +123,48 @@ def load_policy(policy_dir: str | os.PathLike, meta: dict[str, Any]) -> DDPG:
     except (KeyError, IndexError, TypeError, ValueError) as e:
         raise ConfigError(f"{path} does not fit its config.json ({e})") from e
     return agent
+
+
+class DeployedPolicy:
+    """Member ``member`` of a trained actor as the deployed, float64 controller (module
+    docstring, "What is deployed"): ``policy(states, q, v)`` → (n, 2) actions (v, φ) in
+    [−1, 1] for car states (n, 3), automaton states q (n,) and acceptance bits V (n,)."""
+
+    arithmetic = "float64"
+
+    def __init__(self, actor, n_q: int, m: int, member: int = 0):
+        from ltlcert.rl.networks import dense_forward
+
+        if not 0 <= member < actor.n_members:
+            raise ConfigError(f"member {member} out of range 0..{actor.n_members - 1}")
+        if actor.dims[0] != 4 + n_q + m:
+            raise ConfigError(f"the actor's observation has {actor.dims[0]} entries, the "
+                              f"task's {4 + n_q + m} (4 + {n_q} automaton states + {m} "
+                              "acceptance bits)")
+        self.weights, self.biases = actor.member_float64(member)
+        self.out_activation, self.n_q, self.m, self.member = (actor.out_activation, n_q, m,
+                                                             member)
+        self._forward = dense_forward
+
+    def observation(self, states, q, v) -> np.ndarray:
+        """(n, 4 + n_q + m) float64 observations, as ``ProductEnv.observe(np.float64)``."""
+        s = np.asarray(states, dtype=np.float64).reshape(-1, 3)
+        q, v = np.asarray(q, dtype=np.int64).reshape(-1), np.asarray(v, dtype=np.int64)
+        bits = (v.reshape(-1)[:, None] >> np.arange(self.m)) & 1
+        return np.concatenate([s[:, :2], np.cos(s[:, 2:3]), np.sin(s[:, 2:3]),
+                               np.eye(self.n_q)[q], bits], axis=1)
+
+    def __call__(self, states, q, v) -> np.ndarray:
+        with torch.no_grad():
+            return self._forward(torch.from_numpy(self.observation(states, q, v)),
+                                 self.weights, self.biases, self.out_activation).numpy()
+
+
+def deployed_policy(path: str | os.PathLike, member: int = 0) -> DeployedPolicy:
+    """The deployed controller of a run or policy directory (what ``load_agent`` accepts)."""
+    from ltlcert.config import build_task, config_from_dict
+    from ltlcert.rl.train import load_agent
+
+    agent, meta = load_agent(path)
+    task = build_task(config_from_dict(meta["experiment"]))
+    return DeployedPolicy(agent.actor, task.ldba.n_states, task.ldba.n_acc, member)
