@@ -9,11 +9,19 @@ builds the multi-step box abstraction of the closed loop and certifies
 the boxes from which every abstract path reaches acceptance (or, for recurrence, the Büchi
 fixed point); *regions* certifies tiles of the whole workspace × heading per automaton state
 (``ltlcert.verify.regions``) and lists them in ``certify.json`` for ``ltlcert
-check-certificate``. ``--budget`` caps the whole command: the evaluation starts are simulated
-first, the search gets what is left. All refine within the budget, then simulate every start of the evaluation
-sets (the config's n_initial states with its evaluation seed, and 1,000 with seed + 1, as
-``ltlcert reproduce``) and fail with exit status 2 if a certified start does not succeed (a
-soundness bug).
+check-certificate``. Every start of the evaluation sets (the config's n_initial states with
+its evaluation seed, and 1,000 with seed + 1, as ``ltlcert reproduce``) is simulated, and the
+command fails with exit status 2 if a certified start does not succeed (a soundness bug).
+
+``--budget`` is the command's wall time, counted from its start (loading the policy and
+translating the formula included): the evaluation starts are simulated first, against the
+deadline (``BudgetExceeded``, exit 2, when they overrun it: nothing was proved), the local
+gain gets at most a tenth of what is left, the search what remains less a measured reserve
+for writing ``certify.json`` and the figures. The region engine looks at the clock between
+tile-simulation steps and between chunks of every propagation step, and keeps what it
+proved before the cut. Not cut: the abstraction engine's first round (the macro steps of
+every base cell), and a single step of any engine, so the command can run past the budget
+by that much (the tests allow 3 s; docs/certification-regions.md).
 """
 
 from __future__ import annotations
@@ -63,7 +71,8 @@ def register(subparsers) -> None:
                         "re-bounded at each (default 20)")
     p.add_argument("--budget", type=float, default=600.0,
                    help="seconds for the whole command, the simulations of the evaluation "
-                        "starts and of the certified sets included (default 600)")
+                        "starts and of the certified sets and the writing included (the "
+                        "abstraction engine's first round is not cut; default 600)")
     p.add_argument("--split-width", type=float, nargs=3, default=(0.25, 0.25, 0.2),
                    metavar=("WX", "WY", "WT"),
                    help="regions: split a propagated set wider than this (default 0.25 "
@@ -114,9 +123,9 @@ def run(args) -> int:
     from ltlcert.verify.threads import single_thread
 
     single_thread()       # torch and BLAS (ltlcert.verify.threads)
-    import matplotlib     # the figures' import (3 s on a busy core) before the clock matters
-    matplotlib.use("Agg")
-    import matplotlib.pyplot  # noqa: F401
+    from ltlcert.verify.certificate import figure_seconds
+
+    unit = figure_seconds()   # imports matplotlib (3 s on a busy core) and times a figure
     src = Path(args.run)
     run_dir = src if src.is_dir() else src.parent
     # A training run's directory takes its certificate; a policy directory (a committed
@@ -143,7 +152,7 @@ def run(args) -> int:
     # the final simulations first: the search gets what is left of the budget. They cannot
     # be cut short (a certified start must be simulated), so a budget they overrun stops
     # the command with BudgetExceeded before anything is proved.
-    end = t0 + budget - _reserve(engine_name)
+    end = t0 + budget - _reserve(engine_name, unit)
     try:
         success = {k: simulate(ctrl, task, v, horizon, deadline=end) for k, v in sets.items()}
     except BudgetExceeded as err:
@@ -195,6 +204,10 @@ def run(args) -> int:
         cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
                                   horizon=horizon, budget=max(left, 0.0), progress=progress)
     t_finish = time.perf_counter()
+
+    def time_for(units: float) -> bool:       # a figure is drawn only where it fits
+        return t0 + budget - time.perf_counter() >= units * unit
+
     res = finish_certificate(cert, ctrl, task, sets, horizon, dest, {
         "run": str(src), "member": args.member, "method": args.method, "engine": engine,
         "arithmetic": args.arithmetic,
@@ -202,11 +215,12 @@ def run(args) -> int:
                    "ibp": "IBP"}[args.method],
         "experiment": cfg.name if hasattr(cfg, "name") else None,
         **({"regions": regions} if regions is not None else {})},
-        success=success, gain=gain)
+        success=success, gain=gain, figure=time_for(_FIGURE_UNITS["certify"]))
     if regions is not None:
         from ltlcert.verify.regions import plot_regions
 
-        res["regions_figure"] = str(plot_regions(cert, task, dest / "regions.png"))
+        res["regions_figure"] = (str(plot_regions(cert, task, dest / "regions.png"))
+                                 if time_for(_FIGURE_UNITS["regions"]) else None)
     res["wall_seconds"] = time.perf_counter() - t0
     res["phases"] = {"before_search": t_search - t0, "search": t_finish - t_search,
                      "after_search": time.perf_counter() - t_finish}
@@ -237,20 +251,21 @@ def run(args) -> int:
               f"δ = {g['delta']}): median {g['median']:.2f}, 90th percentile {g['p90']:.2f}, "
               f"max {g['max']:.1f}")
         print("json:", res["json"])
-        print("figure:", res["figure"])
+        print("figure:", res["figure"] or "not drawn (no time left in the budget)")
     return 0
 
 
-#: Seconds of the budget kept for what follows the search: summarising, writing
-#: certify.json and drawing certify.png (measured 2.0 s for a 9,600-leaf partition, on a
-#: share of a core busy with two trainings, matplotlib imported before), and for the region
-#: engine regions.png too (4.4 s more, measured alike); about twice that is kept.
-_RESERVE = {"regions": 12.0}
-_RESERVE_DEFAULT = 5.0
+#: What the figures cost, in units of ``figure_seconds()`` (a one-panel figure timed at the
+#: start): certify.png measured 6.9 s and regions.png 4.4 s (9,600 leaves) where the unit
+#: took 0.45 s, so 15 and 10 units; 1.25 times that is kept.
+_FIGURE_UNITS = {"certify": 19.0, "regions": 12.5}
 
 
-def _reserve(engine: str) -> float:
-    return _RESERVE.get(engine, _RESERVE_DEFAULT)
+def _reserve(engine: str, unit: float) -> float:
+    """Seconds of the budget kept after the search: 1 s for summarising and writing
+    certify.json, and the figures at this process's measured speed."""
+    return 1.0 + unit * (_FIGURE_UNITS["certify"]
+                         + (_FIGURE_UNITS["regions"] if engine == "regions" else 0.0))
 
 
 def _regions(args, ctrl, task, cfg, src, grid, horizon, end, budget, progress):

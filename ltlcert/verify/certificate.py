@@ -20,7 +20,7 @@ from ltlcert.verify.controllers import simulate
 from ltlcert.verify.refine import Certificate
 
 __all__ = ["evaluation_sets", "check_starts", "certificate_summary", "plot_certificate",
-           "finish_certificate"]
+           "finish_certificate", "figure_seconds"]
 
 
 def evaluation_sets(cfg, task, n_tight: int = 1000) -> dict[str, np.ndarray]:
@@ -80,14 +80,15 @@ def certificate_summary(cert: Certificate, starts: dict[str, dict], extra: dict 
 def finish_certificate(cert: Certificate, controller, task, sets: dict[str, np.ndarray],
                        horizon: int, dest, extra: dict | None = None,
                        success: dict[str, np.ndarray] | None = None,
-                       gain: dict | None = None) -> dict:
+                       gain: dict | None = None, figure: bool = True) -> dict:
     """What follows every certification: simulate every start (:func:`check_starts`, which
     raises on a soundness bug), summarise, add the controller's local gain along the first
     set's trajectories (:func:`~ltlcert.verify.steepness.local_gain`), and write
     ``dest/certify.json`` (schema ``ltlcert.certificate/1``) and ``dest/certify.png``.
     ``success`` and ``gain``: the simulations and the local gain, done before the search
     (``ltlcert certify`` does, so that its budget covers them). Returns the summary, with the
-    paths of both files added ("json", "figure"; not in the file)."""
+    paths of both files added ("json", "figure"; not in the file). ``figure`` False: no
+    certify.png (``ltlcert certify`` when its budget has no time left for it)."""
     from ltlcert.outputs import atomic_write_json, with_schema
     from ltlcert.verify.steepness import local_gain
 
@@ -99,7 +100,8 @@ def finish_certificate(cert: Certificate, controller, task, sets: dict[str, np.n
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))
-    res["figure"] = str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
+    res["figure"] = (str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
+                     if figure else None)
     return res
 
 
@@ -149,3 +151,26 @@ def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dic
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+def figure_seconds() -> float:
+    """Seconds this process takes now to draw and save a one-panel figure of 400 patches
+    (in memory): the unit in which ``ltlcert certify`` estimates what its figures will cost
+    on a machine whose load it does not know."""
+    import io
+    import time
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    t = time.perf_counter()
+    fig, ax = plt.subplots(figsize=(4, 4))
+    ax.add_collection(PatchCollection([Rectangle((i % 20, i // 20), 1, 1) for i in range(400)]))
+    ax.set_xlim(0, 20)
+    ax.set_ylim(0, 20)
+    fig.savefig(io.BytesIO(), format="png", dpi=110)
+    plt.close(fig)
+    return time.perf_counter() - t

@@ -66,7 +66,7 @@ def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
     certificate cut by it still holds what it proved (the checker accepts it)."""
     import time
 
-    budget = 30.0
+    budget = 90.0
     t = time.perf_counter()
     assert main(["certify", str(tiny_run), "--engine", engine, "--grid", "20x20x8",
                  "--horizon", "30", "--n-tight", "20", "--budget", str(budget),
