@@ -66,7 +66,11 @@ def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
     certificate cut by it still holds what it proved (the checker accepts it)."""
     import time
 
-    budget = 90.0
+    from ltlcert.verify.certificate import figure_seconds
+
+    # the command keeps ~32 figure units for its figures (measured at its start): a budget
+    # that leaves ~40 s to the rest whatever the machine's load
+    budget = round(40.0 + 40.0 * figure_seconds())
     t = time.perf_counter()
     assert main(["certify", str(tiny_run), "--engine", engine, "--grid", "20x20x8",
                  "--horizon", "30", "--n-tight", "20", "--budget", str(budget),
