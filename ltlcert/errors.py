@@ -21,7 +21,6 @@ __all__ = [
     "ArchiveMismatchError",
     "DirectoryLockedError",
     "SoundnessError",
-    "BudgetExceeded",
 ]
 
 
@@ -137,8 +136,3 @@ class DirectoryLockedError(LtlcertError):
 class SoundnessError(LtlcertError, RuntimeError):
     """A certificate claims a start state from which the controller fails in simulation:
     a bug in the bounds of ``ltlcert.verify``, never a statistic (``ltlcert certify``)."""
-
-
-class BudgetExceeded(LtlcertError, RuntimeError):
-    """A time budget (``ltlcert certify --budget``) ran out before a step that cannot be cut
-    short (simulating the evaluation starts) finished: nothing was proved yet."""

@@ -15,13 +15,15 @@ command fails with exit status 2 if a certified start does not succeed (a soundn
 
 ``--budget`` is the command's wall time, counted from its start (loading the policy and
 translating the formula included): the evaluation starts are simulated first, against the
-deadline (``BudgetExceeded``, exit 2, when they overrun it: nothing was proved), the local
-gain gets at most a tenth of what is left, the search what remains less a measured reserve
-for writing ``certify.json`` and the figures. The region engine looks at the clock between
-tile-simulation steps and between chunks of every propagation step, and keeps what it
-proved before the cut. Not cut: the abstraction engine's first round (the macro steps of
-every base cell), and a single step of any engine, so the command can run past the budget
-by that much (the tests allow 3 s; docs/certification-regions.md).
+deadline's account (they are not cut: a budget below them and the writing is exceeded by
+that much, and the search gets nothing), the local gain gets at most a tenth of what is
+left, the search what remains less a reserve for ``certify.json`` and the figures, scaled
+by a figure timed at the start (regions.png is not drawn when it no longer fits). The
+region engine looks at the clock between tile-simulation steps and between chunks of every
+propagation step, and keeps what it proved before the cut. Not cut: the simulation of the
+evaluation starts, certify.json and certify.png, the abstraction engine's first round (the
+macro steps of every base cell), and a single step of any engine, so the command can run
+past the budget by that much (the tests allow 3 s; docs/certification-regions.md).
 """
 
 from __future__ import annotations
@@ -118,7 +120,6 @@ def run(args) -> int:
 
     import numpy as np
 
-    from ltlcert.errors import BudgetExceeded
     from ltlcert.verify.steepness import local_gain
     from ltlcert.verify.threads import single_thread
 
@@ -149,15 +150,11 @@ def run(args) -> int:
                             member=args.member, method=args.method,
                             arithmetic=args.arithmetic)
     sets = evaluation_sets(cfg, task, args.n_tight)
-    # the final simulations first: the search gets what is left of the budget. They cannot
-    # be cut short (a certified start must be simulated), so a budget they overrun stops
-    # the command with BudgetExceeded before anything is proved.
+    # the final simulations first: the search gets what is left of the budget. They are
+    # not cut (every certified start is simulated): a budget below them is exceeded by
+    # them, and the search then gets nothing (the summary's phases say so)
     end = t0 + budget - _reserve(engine_name, unit)
-    try:
-        success = {k: simulate(ctrl, task, v, horizon, deadline=end) for k, v in sets.items()}
-    except BudgetExceeded as err:
-        raise BudgetExceeded(f"--budget {budget:g} s: {err}; nothing is certified — raise "
-                             "--budget or lower --n-tight") from None
+    success = {k: simulate(ctrl, task, v, horizon) for k, v in sets.items()}
     first = next(iter(sets))
     now = time.perf_counter()
     # the local gain is a diagnostic: at most a tenth of what is left, over the steps done
@@ -215,7 +212,7 @@ def run(args) -> int:
                    "ibp": "IBP"}[args.method],
         "experiment": cfg.name if hasattr(cfg, "name") else None,
         **({"regions": regions} if regions is not None else {})},
-        success=success, gain=gain, figure=time_for(_FIGURE_UNITS["certify"]))
+        success=success, gain=gain)
     if regions is not None:
         from ltlcert.verify.regions import plot_regions
 
@@ -251,7 +248,7 @@ def run(args) -> int:
               f"δ = {g['delta']}): median {g['median']:.2f}, 90th percentile {g['p90']:.2f}, "
               f"max {g['max']:.1f}")
         print("json:", res["json"])
-        print("figure:", res["figure"] or "not drawn (no time left in the budget)")
+        print("figure:", res["figure"])
     return 0
 
 

@@ -80,15 +80,14 @@ def certificate_summary(cert: Certificate, starts: dict[str, dict], extra: dict 
 def finish_certificate(cert: Certificate, controller, task, sets: dict[str, np.ndarray],
                        horizon: int, dest, extra: dict | None = None,
                        success: dict[str, np.ndarray] | None = None,
-                       gain: dict | None = None, figure: bool = True) -> dict:
+                       gain: dict | None = None) -> dict:
     """What follows every certification: simulate every start (:func:`check_starts`, which
     raises on a soundness bug), summarise, add the controller's local gain along the first
     set's trajectories (:func:`~ltlcert.verify.steepness.local_gain`), and write
     ``dest/certify.json`` (schema ``ltlcert.certificate/1``) and ``dest/certify.png``.
     ``success`` and ``gain``: the simulations and the local gain, done before the search
     (``ltlcert certify`` does, so that its budget covers them). Returns the summary, with the
-    paths of both files added ("json", "figure"; not in the file). ``figure`` False: no
-    certify.png (``ltlcert certify`` when its budget has no time left for it)."""
+    paths of both files added ("json", "figure"; not in the file)."""
     from ltlcert.outputs import atomic_write_json, with_schema
     from ltlcert.verify.steepness import local_gain
 
@@ -100,8 +99,7 @@ def finish_certificate(cert: Certificate, controller, task, sets: dict[str, np.n
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     res["json"] = str(atomic_write_json(dest / "certify.json", res, indent=1))
-    res["figure"] = (str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
-                     if figure else None)
+    res["figure"] = str(plot_certificate(cert, task, starts, sets, dest / "certify.png"))
     return res
 
 

@@ -306,17 +306,12 @@ def heading_network(n_q: int, m: int, headings: Mapping[int, float], speed: floa
 
 
 def simulate(controller: Controller, task, states: np.ndarray, horizon: int,
-             q0: int | None = None, deadline: float = np.inf) -> np.ndarray:
+             q0: int | None = None) -> np.ndarray:
     """Closed-loop success of ``controller`` from ``states`` (n, 3), q0 (default the LDBA's
     initial state), V full: ``ltlcert.rl.evaluate.success_criterion`` over ``horizon`` steps.
 
-    Returns (n,) bool. Raises :class:`~ltlcert.errors.BudgetExceeded` when
-    ``time.perf_counter()`` passes ``deadline`` before the last step.
+    Returns (n,) bool.
     """
-    import time
-
-    from ltlcert.errors import BudgetExceeded
-
     from ltlcert.envs.product_env import ProductEnv
     from ltlcert.rl.evaluate import rounds_needed, success_criterion
 
@@ -328,9 +323,6 @@ def simulate(controller: Controller, task, states: np.ndarray, horizon: int,
     hits = np.zeros((n, horizon, acc.shape[0]), dtype=bool)
     trap = np.zeros((n, horizon), dtype=bool)
     for t in range(horizon):
-        if time.perf_counter() > deadline:
-            raise BudgetExceeded(f"the time budget ran out while simulating {n} starts "
-                                 f"(step {t} of {horizon})")
         q_before = env.q
         a = controller.actions(obs, env.state, env.q, env.v)
         obs, _, _, _, info = env.step(np.asarray(a, dtype=np.float64))

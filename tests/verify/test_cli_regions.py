@@ -85,11 +85,13 @@ def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
                      "--samples", "200"]) == 0
 
 
-def test_a_budget_the_evaluation_starts_overrun_is_named(tiny_run, tmp_path, capsys):
-    capsys.readouterr()
-    assert main(["certify", str(tiny_run), "--engine", "regions", "--budget", "1",
-                 "--out-dir", str(tmp_path)]) == 2
-    err = capsys.readouterr().err
-    assert "--budget 1 s" in err and "nothing is certified" in err
-    assert len(err.strip().splitlines()) == 1
-    assert not (tmp_path / "certify.json").exists()
+def test_a_budget_below_the_evaluation_starts_gives_the_search_nothing(tiny_run, tmp_path):
+    """The evaluation starts are always simulated; a budget below them leaves no tile
+    simulated, no satisfiable set and no regions.png, and the certificate is still written."""
+    assert main(["certify", str(tiny_run), "--engine", "regions", "--budget", "0",
+                 "--horizon", "30", "--n-tight", "20", "--out-dir", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "certify.json").read_text())
+    s = data["regions"], data["settings"]
+    assert s[1]["pairs_not_simulated"] == s[1]["pairs"] and s[1]["pairs_tried"] == 0
+    assert s[0]["sets"] == [] and not s[0]["satisfiable"]["computed"]
+    assert (tmp_path / "certify.png").exists() and not (tmp_path / "regions.png").exists()
