@@ -9,11 +9,21 @@ builds the multi-step box abstraction of the closed loop and certifies
 the boxes from which every abstract path reaches acceptance (or, for recurrence, the Büchi
 fixed point); *regions* certifies tiles of the whole workspace × heading per automaton state
 (``ltlcert.verify.regions``) and lists them in ``certify.json`` for ``ltlcert
-check-certificate``. ``--budget`` caps the whole command: the evaluation starts are simulated
-first, the search gets what is left. All refine within the budget, then simulate every start of the evaluation
-sets (the config's n_initial states with its evaluation seed, and 1,000 with seed + 1, as
-``ltlcert reproduce``) and fail with exit status 2 if a certified start does not succeed (a
-soundness bug).
+check-certificate``. Every start of the evaluation sets (the config's n_initial states with
+its evaluation seed, and 1,000 with seed + 1, as ``ltlcert reproduce``) is simulated, and the
+command fails with exit status 2 if a certified start does not succeed (a soundness bug).
+
+``--budget`` is the command's wall time, counted from its start (loading the policy and
+translating the formula included): the evaluation starts are simulated first, against the
+deadline's account (they are not cut: a budget below them and the writing is exceeded by
+that much, and the search gets nothing), the local gain gets at most a tenth of what is
+left, the search what remains less a reserve for ``certify.json`` and the figures, scaled
+by a figure timed at the start (regions.png is not drawn when it no longer fits). The
+region engine looks at the clock between tile-simulation steps and between chunks of every
+propagation step, and keeps what it proved before the cut. Not cut: the simulation of the
+evaluation starts, certify.json and certify.png, the abstraction engine's first round (the
+macro steps of every base cell), and a single step of any engine, so the command can run
+past the budget by that much (the tests allow 3 s; docs/certification-regions.md).
 
 Progress goes to stderr: a bar over the budget's seconds (with the share certified so far)
 where stderr is a terminal, else a line per refinement round or pass (``--verbose`` shows
@@ -72,13 +82,19 @@ def register(subparsers) -> None:
                         "re-bounded at each (default 20)")
     p.add_argument("--budget", type=float, default=600.0,
                    help="seconds for the whole command, the simulations of the evaluation "
-                        "starts and of the certified sets included (default 600)")
+                        "starts and of the certified sets and the writing included (the "
+                        "abstraction engine's first round is not cut; default 600)")
     p.add_argument("--split-width", type=float, nargs=3, default=(0.25, 0.25, 0.2),
                    metavar=("WX", "WY", "WT"),
                    help="regions: split a propagated set wider than this (default 0.25 "
                         "0.25 0.2)")
     p.add_argument("--max-pieces", type=int, default=128,
                    help="regions: pieces one tile's set may split into (default 128)")
+    p.add_argument("--tile-samples", type=int, default=4, metavar="N",
+                   help="regions: states simulated per tile and automaton state to order "
+                        "and refute the tiles, the centre among them (default 4; the "
+                        "simulation of every tile comes first and takes the budget's "
+                        "largest share on steep policies)")
     p.add_argument("--samples", type=int, default=100_000,
                    help="regions: states simulated inside the certified sets, within the "
                         "budget (default 100000)")
@@ -102,6 +118,7 @@ def register(subparsers) -> None:
 def run(args) -> int:
     import time
 
+    t0 = time.perf_counter()          # the budget counts from here (issue 27 item 5)
     from ltlcert.abstraction.grid import parse_grid
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.outputs import output_dir
@@ -110,9 +127,11 @@ def run(args) -> int:
     from ltlcert.verify.controllers import PolicyController
     from ltlcert.verify.threads import single_thread
 
-    t0 = time.perf_counter()
     _check_numbers(args)      # before the simulations, not after them
     single_thread()       # torch and BLAS (ltlcert.verify.threads)
+    from ltlcert.verify.certificate import figure_seconds
+
+    unit = figure_seconds()   # imports matplotlib (3 s on a busy core) and times a figure
     src = Path(args.run)
     run_dir = src if src.is_dir() else src.parent
     # A training run's directory takes its certificate; a policy directory (a committed
@@ -138,7 +157,7 @@ def run(args) -> int:
     sets = evaluation_sets(cfg, task, args.n_tight)
     with _budget_bar(budget) as clock:
         res, cert, regions, first = _certify(args, src, dest, cfg, task, ctrl, sets, g,
-                                             horizon, t0, budget, clock)
+                                             horizon, t0, budget, clock, unit)
     if args.json:
         print(json.dumps(res))
     else:
@@ -158,7 +177,7 @@ def _budget_bar(budget: float):
                           "budget [{elapsed}<{remaining}{postfix}]")
 
 
-def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clock):
+def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clock, unit):
     import time
 
     import numpy as np
@@ -176,11 +195,17 @@ def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clo
 
     log.info("simulating %s from their initial states for %d steps",
              " and ".join(f"{len(v)} states ({k})" for k, v in sets.items()), horizon)
-    # the final simulations first: the search gets what is left of the budget
+    # the final simulations first: the search gets what is left of the budget. They are
+    # not cut (every certified start is simulated): a budget below them is exceeded by
+    # them, and the search then gets nothing (the summary's phases say so)
+    end = t0 + budget - _reserve(args.engine, unit)
     success = {k: simulate(ctrl, task, v, horizon) for k, v in sets.items()}
     first = next(iter(sets))
-    gain = {"set": first, **local_gain(ctrl, task, sets[first], horizon)}
-    left = budget - (time.perf_counter() - t0) - _RESERVE
+    now = time.perf_counter()
+    # the local gain is a diagnostic: at most a tenth of what is left, over the steps done
+    gain = {"set": first, **local_gain(ctrl, task, sets[first], horizon,
+                                       deadline=now + 0.1 * max(end - now, 0.0))}
+    left = end - time.perf_counter()
     tick("search")
     # a line per round where no bar shows the same numbers
     level = logging.DEBUG if not clock.disable else logging.INFO
@@ -200,10 +225,11 @@ def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clo
 
     engine = _engine(args.engine, task)
     log.info("searching with the %s engine for up to %.0f s", engine, max(left, 0.0))
+    t_search = time.perf_counter()
     regions = None
     if engine == "regions":
         regions, cert = _regions(args, ctrl, task, cfg, src, (g.nx, g.ny, g.nt), horizon,
-                                 t0, budget, progress)
+                                 end, budget, progress)
     elif engine in ("tubes", "zonotopes"):
         from ltlcert.verify.tubes import certify_tubes
 
@@ -224,6 +250,11 @@ def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clo
     else:
         cert = certify_controller(ctrl, task, grid=(g.nx, g.ny, g.nt), hold=args.hold,
                                   horizon=horizon, budget=max(left, 0.0), progress=progress)
+    t_finish = time.perf_counter()
+
+    def time_for(units: float) -> bool:       # a figure is drawn only where it fits
+        return t0 + budget - time.perf_counter() >= units * unit
+
     res = finish_certificate(cert, ctrl, task, sets, horizon, dest, {
         "run": str(src), "member": args.member, "method": args.method, "engine": engine,
         "arithmetic": args.arithmetic,
@@ -235,8 +266,11 @@ def _certify(args, src, dest, cfg, task, ctrl, sets, g, horizon, t0, budget, clo
     if regions is not None:
         from ltlcert.verify.regions import plot_regions
 
-        res["regions_figure"] = str(plot_regions(cert, task, dest / "regions.png"))
+        res["regions_figure"] = (str(plot_regions(cert, task, dest / "regions.png"))
+                                 if time_for(_FIGURE_UNITS["regions"]) else None)
     res["wall_seconds"] = time.perf_counter() - t0
+    res["phases"] = {"before_search": t_search - t0, "search": t_finish - t_search,
+                     "after_search": time.perf_counter() - t_finish}
     tick("done")
     return res, cert, regions, first
 
@@ -245,7 +279,9 @@ def _print(res, cert, regions, budget: float, first: str) -> None:
     """The text report of a certificate (stdout)."""
     print(f"certified: {100 * res['coverage']['certified']:.1f}% of the free workspace "
           f"(q0, V full) in {cert.settings['seconds']:.0f} s "
-          f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget)")
+          f"(command: {res['wall_seconds']:.0f} s of a {budget:g} s budget: "
+          + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s" for k, v in res["phases"].items())
+          + ")")
     for row in (regions or {}).get("volumes", []):
         sat = row.get("certified_of_satisfiable")
         print(f"q{row['q']}: {100 * row['certified_of_free']:.2f}% of the free volume"
@@ -280,14 +316,23 @@ def _check_numbers(args) -> None:
         _positive(w, "--split-width")
 
 
-#: Seconds of the budget kept for writing certify.json and drawing the figures.
-_RESERVE = 3.0
+#: What the figures cost, in units of ``figure_seconds()`` (a one-panel figure timed at the
+#: start): certify.png measured 6.9 s and regions.png 4.4 s (9,600 leaves) where the unit
+#: took 0.45 s, so 15 and 10 units; 1.25 times that is kept.
+_FIGURE_UNITS = {"certify": 19.0, "regions": 12.5}
 
 
-def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
+def _reserve(engine: str, unit: float) -> float:
+    """Seconds of the budget kept after the search: 1 s for summarising and writing
+    certify.json, and the figures at this process's measured speed."""
+    return 1.0 + unit * (_FIGURE_UNITS["certify"]
+                         + (_FIGURE_UNITS["regions"] if engine == "regions" else 0.0))
+
+
+def _regions(args, ctrl, task, cfg, src, grid, horizon, end, budget, progress):
     """The region engine, its volumes against the abstraction's satisfiable cells, and the
     simulation of ``--samples`` states in the certified sets (a certified one that fails
-    raises SoundnessError), within what is left of the budget."""
+    raises SoundnessError), all before ``end`` (``time.perf_counter()``)."""
     import time
 
     from ltlcert.errors import SoundnessError
@@ -295,8 +340,10 @@ def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
     from ltlcert.verify.regions import (certified_sets, certify_regions, region_volumes,
                                         satisfiable_cells)
 
-    end = t0 + budget - _RESERVE
-    cells, sat = satisfiable_cells(cfg, task)
+    # the abstraction's satisfiable set (the volumes' denominator; ~16 s on a busy core for
+    # example 1): at most a quarter of what is left, else the volumes go without it
+    cells, sat = satisfiable_cells(cfg, task, deadline=time.perf_counter()
+                                   + 0.25 * max(end - time.perf_counter(), 0.0))
     # a tenth of what is left (at least 5 s where the budget allows) for the sampled check
     search_end = end - max(min(5.0, 0.5 * (end - time.perf_counter())),
                            0.1 * (end - time.perf_counter()))
@@ -305,6 +352,7 @@ def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
                            split_width=tuple(_positive(w, "--split-width")
                                              for w in args.split_width),
                            max_pieces=_positive(args.max_pieces, "--max-pieces"),
+                           samples=_positive(args.tile_samples, "--tile-samples"),
                            progress=progress)
     records = certified_sets(cert)
     sets = read_sets(records, cert.tables, task.workspace.bounds.as_tuple(), horizon)
@@ -319,7 +367,8 @@ def _regions(args, ctrl, task, cfg, src, grid, horizon, t0, budget, progress):
     return {"sets": records, "volumes": region_volumes(cert, cells, sat),
             "satisfiable": {"grid": [int(n) for n in cells.shape],
                             "what": "Pmax > 0 of the grid abstraction "
-                                    "(ltlcert.certify.paper.config_instance)"},
+                                    "(ltlcert.certify.paper.config_instance)",
+                            "computed": sat is not None},
             "check": check,
             "policy_sha256": policy_digest(policy) if policy.is_file() else None}, cert
 

@@ -20,7 +20,7 @@ from ltlcert.verify.controllers import simulate
 from ltlcert.verify.refine import Certificate
 
 __all__ = ["evaluation_sets", "check_starts", "certificate_summary", "plot_certificate",
-           "finish_certificate"]
+           "finish_certificate", "figure_seconds"]
 
 
 def evaluation_sets(cfg, task, n_tight: int = 1000) -> dict[str, np.ndarray]:
@@ -149,3 +149,26 @@ def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dic
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+def figure_seconds() -> float:
+    """Seconds this process takes now to draw and save a one-panel figure of 400 patches
+    (in memory): the unit in which ``ltlcert certify`` estimates what its figures will cost
+    on a machine whose load it does not know."""
+    import io
+    import time
+
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    t = time.perf_counter()
+    fig, ax = plt.subplots(figsize=(4, 4))
+    ax.add_collection(PatchCollection([Rectangle((i % 20, i // 20), 1, 1) for i in range(400)]))
+    ax.set_xlim(0, 20)
+    ax.set_ylim(0, 20)
+    fig.savefig(io.BytesIO(), format="png", dpi=110)
+    plt.close(fig)
+    return time.perf_counter() - t

@@ -53,3 +53,45 @@ def test_check_certificate_names_a_file_that_is_not_one(tmp_path, capsys):
     assert main(["check-certificate", str(p)]) == 2
     err = capsys.readouterr().err
     assert "not an ltlcert.certificate/1 file" in err and len(err.strip().splitlines()) == 1
+
+
+#: How far past --budget the command may end: the work between two looks at the clock (a
+#: simulation step, a chunk of propagation, the figures beyond the measured reserve).
+TOLERANCE = 3.0
+
+
+@pytest.mark.parametrize("engine", ["regions", "zonotopes"])
+def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
+    """Issue 27 item 5: --budget is the command's wall time, writing included; a region
+    certificate cut by it still holds what it proved (the checker accepts it)."""
+    import time
+
+    from ltlcert.verify.certificate import figure_seconds
+
+    # the command keeps ~32 figure units for its figures (measured at its start): a budget
+    # that leaves ~40 s to the rest whatever the machine's load
+    budget = round(40.0 + 40.0 * figure_seconds())
+    t = time.perf_counter()
+    assert main(["certify", str(tiny_run), "--engine", engine, "--grid", "20x20x8",
+                 "--horizon", "30", "--n-tight", "20", "--budget", str(budget),
+                 "--samples", "500", "--arithmetic", "float64",
+                 "--out-dir", str(tmp_path)]) == 0
+    wall = time.perf_counter() - t
+    assert wall <= budget + TOLERANCE, wall
+    data = json.loads((tmp_path / "certify.json").read_text())
+    assert data["settings"]["seconds"] < budget
+    if engine == "regions" and data["regions"]["sets"]:
+        assert main(["check-certificate", str(tmp_path / "certify.json"),
+                     "--samples", "200"]) == 0
+
+
+def test_a_budget_below_the_evaluation_starts_gives_the_search_nothing(tiny_run, tmp_path):
+    """The evaluation starts are always simulated; a budget below them leaves no tile
+    simulated, no satisfiable set and no regions.png, and the certificate is still written."""
+    assert main(["certify", str(tiny_run), "--engine", "regions", "--budget", "0",
+                 "--horizon", "30", "--n-tight", "20", "--out-dir", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "certify.json").read_text())
+    s = data["regions"], data["settings"]
+    assert s[1]["pairs_not_simulated"] == s[1]["pairs"] and s[1]["pairs_tried"] == 0
+    assert s[0]["sets"] == [] and not s[0]["satisfiable"]["computed"]
+    assert (tmp_path / "certify.png").exists() and not (tmp_path / "regions.png").exists()
