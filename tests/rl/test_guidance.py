@@ -448,9 +448,13 @@ def test_committed_screening_claims():
         assert pct(rows[run]["mean"]) in docs and pct(rows[run]["mean"]) in screen, run
     assert pct(rows["ex3c1-qbc"]["unguided_mean"]) == "20.0%"
     assert max(rows[r]["mean"] for r in rows if r.startswith("ex3c1")) == rows["ex3c1-qbc"]["mean"]
-    best = rows["patrol-all"]["success"]
-    assert sorted(best)[:2] == [0.0, 0.0] and round(100 * max(best)) == 77
+    explore, allthree = rows["patrol-explore"], rows["patrol-all"]
+    assert [round(100 * x) for x in explore["success"]] == [67, 90, 0]
+    assert pct(explore["mean"]) in docs and pct(explore["mean"]) in screen
+    assert sorted(allthree["success"])[:2] == [0.0, 0.0] and round(100 * max(allthree["success"])) == 77
+    assert pct(allthree["mean"]) in docs
     assert all(max(rows[r]["success"]) == 0 for r in rows
-               if r.startswith("patrol") and r != "patrol-all")
+               if r.startswith("patrol") and r not in ("patrol-all", "patrol-explore"))
     readme = (root / "README.md").read_text()
-    assert "1 seed of 3 (77%)" in readme and f"{100 * rows['ex3c1-qbc']['mean']:.0f}%" in readme
+    assert "2 seeds of 3 (67%, 90%)" in readme
+    assert f"{100 * rows['ex3c1-qbc']['mean']:.0f}%" in readme
