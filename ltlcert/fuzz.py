@@ -41,7 +41,7 @@ __all__ = ["SURFACES", "Outcome", "Tally", "make_case", "run_case", "mutate_text
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The small committed report whose archive and policy the archive and npz surfaces mutate.
-_REPORT = ROOT / "experiments" / "results" / "potential_wd16"
+_REPORT = ROOT / "experiments" / "results" / "rewards" / "potential_wd16"
 
 
 @dataclass
@@ -372,7 +372,8 @@ def run_case(case: Case, seconds: float = 60.0) -> Outcome:
                 except LtlcertError as e:
                     return Outcome("refused" if "\n" not in str(e) else "traceback",
                                    f"{type(e).__name__}: {e}")
-            code = main(case.argv)
+            # -q: status lines (logging) aside, a refusal is the one line on stderr
+            code = main(["-q", *case.argv])
     except _Hang:
         return Outcome("hang", f"over {seconds:g} s: {case.argv or case.call}")
     except BaseException as e:  # noqa: BLE001 — the point is to count these
@@ -387,8 +388,12 @@ def run_case(case: Case, seconds: float = 60.0) -> Outcome:
     if code == 2:
         text = err.getvalue()
         return Outcome("refused" if _one_error_line(text) else "traceback", text[-600:])
+    # exit 1 is a documented answer in two places: a solve that did not converge, and a
+    # report-only run whose plan has unfinished jobs (it names them; docs/reproduction.md)
     ok = code == 0 or (code == 1 and case.argv[:2] == ["mdp", "discounted"]
-                       and "not converged" in err.getvalue())
+                       and "not converged" in err.getvalue()) or (
+        code == 1 and case.argv[:1] == ["reproduce"]
+        and "the report is partial" in err.getvalue())
     return Outcome("valid" if ok else "traceback", f"exit {code}: {err.getvalue()[-600:]}")
 
 

@@ -51,6 +51,7 @@ SCHEMAS = {
     "plot": 1,            # ltlcert plot --json
     "demo": 1,            # ltlcert demo --json
     "reproduce_result": 1,  # ltlcert reproduce --json (with --dry-run too)
+    "screening": 1,       # experiments/scripts/screening.py: guided/screen/screening.json
 }
 #: Where the JSON Schema of each kind lives, relative to the repository root (a test
 #: validates every committed file and every command's --json output against it).

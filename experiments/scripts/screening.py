@@ -20,7 +20,7 @@ import statistics
 from pathlib import Path
 
 from ltlcert.config import build_task, config_from_dict
-from ltlcert.outputs import atomic_write_text
+from ltlcert.outputs import atomic_write_text, with_schema
 from ltlcert.reproduce.archive import export_run
 from ltlcert.reproduce.manifest import write_manifest
 from ltlcert.reproduce.time_to_success import variant_of
@@ -98,7 +98,8 @@ def main() -> None:
     write_manifest(out / "archive")      # the archive's SHA-256 manifest (docs/robustness.md)
     rows = [_row(r) for r in sorted(runs_out.iterdir()) if (r / "policy.npz").exists()]
     rows.sort(key=lambda r: (r["config"], r["method"], r["variant"]))
-    atomic_write_text(out / "screening.json", json.dumps({"runs": rows}, indent=1) + "\n")
+    atomic_write_text(out / "screening.json",
+                      json.dumps(with_schema("screening", {"runs": rows}), indent=1) + "\n")
     atomic_write_text(out / "screening.md", _table(rows) + "\n")
     print(_table(rows))
 

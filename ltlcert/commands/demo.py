@@ -75,7 +75,7 @@ def _run(args) -> int:
     if not (archive / "jobs").is_dir():
         raise ConfigError(f"{archive}: no committed evaluation records (no jobs/); is this "
                           f"the archive of a reproduction?")
-    log.info("%s: %d files match %s", archive, verify_archive(archive), MANIFEST_NAME)
+    log.debug("%s: %d files match %s", archive, verify_archive(archive), MANIFEST_NAME)
     out = output_dir(args.out, "--out")        # refused before the simulations, not after
     n = len(committed_records(archive, args.configs))
     log.info("simulating the %d committed seed(s) of %s again", n, archive)

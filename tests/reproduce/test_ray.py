@@ -36,7 +36,9 @@ def test_ray_that_cannot_start_is_one_line(tmp_path, capsys, monkeypatch):
     code = main(["reproduce", "--quick", "--configs", "example1", "--backend", "ray", "--jobs",
                  "2", "--out", str(tmp_path / "out"), "--work", str(tmp_path / "work")])
     err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if not line.startswith("[reproduce]")]
+    # status lines and warnings (the QUICK RUN notice) may come first: the error is one line
+    lines = [line for line in err.splitlines()
+             if not line.startswith(("[reproduce]", "warning:"))]
     assert code == 2 and lines == ["ltlcert reproduce: error: --backend ray: Ray could not "
                                    "start (a local instance): RuntimeError: Failed to start "
                                    "the GCS server."], err
