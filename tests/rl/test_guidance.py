@@ -457,4 +457,7 @@ def test_committed_screening_claims():
                if r.startswith("patrol") and r not in ("patrol-all", "patrol-explore"))
     readme = (root / "README.md").read_text()
     assert "2 seeds of 3 (67%, 90%)" in readme
-    assert f"{100 * rows['ex3c1-qbc']['mean']:.0f}%" in readme
+    full = json.loads((root / "experiments/results/guided/qbc/summary.json").read_text())
+    ours = full["example3_case1"]["uniform"]
+    claim = f"{100 * ours['success_mean']:.1f} ± {100 * ours['success_std']:.1f}%"
+    assert claim == "72.2 ± 13.9%" and claim in readme and claim in docs
