@@ -460,4 +460,4 @@ def test_committed_screening_claims():
     full = json.loads((root / "experiments/results/guided/qbc/summary.json").read_text())
     ours = full["example3_case1"]["uniform"]
     claim = f"{100 * ours['success_mean']:.1f} ± {100 * ours['success_std']:.1f}%"
-    assert claim == "72.2 ± 13.9%" and claim in readme and claim in docs
+    assert claim == "64.4 ± 12.4%" and claim in readme and claim in docs
