@@ -35,7 +35,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
-from typing import Container, Sequence
+from typing import Container, Mapping, Sequence
 
 from ltlcert.outputs import atomic_file, atomic_write_text, dumps_record
 from ltlcert.reproduce.jobs import Job
@@ -164,12 +164,17 @@ def _write_stages(curves: list[dict[str, str]], meta: dict, n_q: int, dst: Path)
     atomic_write_text(dst / "stages.csv", "\n".join(lines) + "\n")
 
 
-def import_archive(archive: Path, work: Path) -> int:
+def import_archive(archive: Path, work: Path, keys: Mapping[str, str] | None = None) -> int:
     """Lay the archive's jobs and runs into ``work`` where ``work`` has none of its own;
     returns the number of jobs imported. The archive is verified against its manifest
     first (:func:`~ltlcert.reproduce.manifest.verify_archive`: no symlinks, no file changed,
     missing or unlisted), so nothing from outside it, and nothing edited, reaches ``work``;
-    each job's files are checked as records (:mod:`ltlcert.reproduce.records`)."""
+    each job's files are checked as records (:mod:`ltlcert.reproduce.records`).
+
+    ``keys`` (job id → the plan's key) lets the archive's job replace a finished job of
+    ``work`` that the plan does not recognise: a work dir shared by two reports (the default
+    ``runs/reproduce``) holds the other report's job under the same id, and keeping it would
+    leave this report's archived job out of its tables."""
     archive, work = Path(archive), Path(work)
     if not (archive / "jobs").is_dir():
         return 0
@@ -178,7 +183,7 @@ def import_archive(archive: Path, work: Path) -> int:
     for marker in sorted((archive / "jobs").rglob("done.json")):
         rel = marker.parent.relative_to(archive / "jobs")
         target = work / "jobs" / rel
-        if (target / "done.json").exists():
+        if (target / "done.json").exists() and not _stale(target, marker, keys, rel.as_posix()):
             continue
         check_job_files(marker.parent, archive)     # well formed, before any report reads it
         for name in _JOB_FILES:
@@ -190,3 +195,20 @@ def import_archive(archive: Path, work: Path) -> int:
             for f in run.iterdir():
                 _copy_if_changed(f, target / f.name)
     return n
+
+
+def _stale(target: Path, marker: Path, keys: Mapping[str, str] | None, job_id: str) -> bool:
+    """Whether ``work``'s finished job at ``target`` is another plan's and the archive's
+    (``marker``) is this plan's."""
+    if not keys or job_id not in keys:
+        return False
+    want = keys[job_id]
+    return _marker_key(target / "done.json") != want and _marker_key(marker) == want
+
+
+def _marker_key(path: Path) -> str | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data.get("key") if isinstance(data, dict) else None

@@ -94,7 +94,7 @@ def reproduce(plan: Plan, out: str | os.PathLike, work: str | os.PathLike, *,
     meta = run_meta(plan, command)   # the commit the run started from
     be = "inline" if n_jobs == 1 and backend == "process" else backend
     archive = Path(out) / ARCHIVE_NAME if archive is None else Path(archive)
-    imported = import_archive(archive, Path(work))
+    imported = import_archive(archive, Path(work), {j.id: j.key for j in jobs})
     if imported and log is not None:
         log(f"{imported} finished job(s) taken from {archive}")
     if not report_only:

@@ -277,3 +277,21 @@ def test_archived_job_files_are_in_the_record_layout_whatever_the_work_dir_holds
     assert export_archive(jobs, work, copy, {j.id for j in jobs}) == [copy / rel,
                                                                       copy / "SHA256SUMS"]
     assert (copy / rel).read_text() == dumps_record(data) + "\n"
+
+
+def test_a_shared_work_dir_holding_another_reports_job_does_not_hide_the_archived_one(
+        reproduction, tmp_path):
+    # Two reports share the default work dir: the first leaves its jobs there under the same
+    # ids and other keys. The second report's archived jobs must still reach its tables.
+    work = tmp_path / "shared-work"
+    shutil.copytree(reproduction / "work", work)
+    stale = work / "jobs/train/example1/uniform/s0-1/done.json"
+    record = json.loads(stale.read_text())
+    stale.write_text(json.dumps({**record, "key": "0" * 16}))
+    fresh = tmp_path / "report"
+    shutil.copytree(reproduction / "out", fresh)
+    assert main(["reproduce", *PLAN, "--report-only", "--out", str(fresh),
+                 "--work", str(work)]) == 0
+    run = json.loads((fresh / "run.json").read_text())
+    assert run["jobs"]["blocked"] == []
+    assert (fresh / "tables.md").read_bytes() == (reproduction / "out/tables.md").read_bytes()
