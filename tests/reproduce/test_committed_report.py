@@ -88,3 +88,16 @@ def test_report_only_with_unfinished_jobs_fails_naming_them(tmp_path, monkeypatc
     err = capsys.readouterr().err
     assert "train/example1/fixed/s0" in err and "--allow-partial" in err
     assert main([*argv, "--allow-partial"]) == 0
+
+
+def test_every_committed_report_was_made_from_a_clean_tree():
+    # A report's provenance names a commit only if the tree was clean (issue 29, item 14).
+    # The first reproduction's seeds 3-5 predate the field (null: unknown, and said so in
+    # its README); no report says it was made from a dirty tree.
+    for run in sorted(RESULTS.rglob("run.json")):
+        if "archive" in run.parts:
+            continue
+        meta = json.loads(run.read_text())
+        assert meta["git_dirty"] is not True, run.relative_to(RESULTS)
+        if run.parent in ALL_REPORTS:
+            assert meta["git_dirty"] is False and meta["git_commit"], run.relative_to(RESULTS)
