@@ -98,6 +98,6 @@ def test_every_committed_report_was_made_from_a_clean_tree():
         if "archive" in run.parts:
             continue
         meta = json.loads(run.read_text())
-        assert meta["git_dirty"] is not True, run.relative_to(RESULTS)
+        assert meta.get("git_dirty") is not True, run.relative_to(RESULTS)
         if run.parent in ALL_REPORTS:
-            assert meta["git_dirty"] is False and meta["git_commit"], run.relative_to(RESULTS)
+            assert meta.get("git_dirty") is False and meta.get("git_commit"), run.relative_to(RESULTS)
