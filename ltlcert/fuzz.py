@@ -13,7 +13,13 @@ classifies what happened:
 * ``valid`` — a result: exit 0 (or 1 from ``mdp discounted``: values printed, "not
   converged"), or an object returned by the API;
 * ``traceback`` — any other exception, or an exit 2 whose stderr is not one line;
-* ``hang`` — still running after ``seconds`` (a SIGALRM interrupts it).
+* ``hang`` — still running after ``seconds`` (a SIGALRM interrupts it);
+* ``silent`` — a valid result for an input that an independent oracle calls malformed (the
+  issue's "silently wrong" column): a DRN file that Storm refuses or reads as another model
+  (other states, choices, transitions, labels or initial states), a policy whose arrays numpy
+  cannot load or that are not floating point of the original shapes, an archive file edited
+  without its manifest regenerated, a ``summary.json`` whose rates or counts ``compare``
+  reads are not rates in [0, 1] and counts with successes ≤ trials.
 
 The same seed gives the same input on every machine, so a failure is replayed with its seed.
 The archive surface replaces the re-simulation of the committed policies by an echo of the
@@ -46,7 +52,7 @@ _REPORT = ROOT / "experiments" / "results" / "rewards" / "potential_wd16"
 
 @dataclass
 class Outcome:
-    kind: str            # refused | valid | traceback | hang
+    kind: str            # refused | valid | traceback | hang | silent
     detail: str = ""
 
 
@@ -60,6 +66,7 @@ class Tally:
     valid: int = 0
     tracebacks: list[tuple[int, str]] = field(default_factory=list)
     hangs: list[tuple[int, str]] = field(default_factory=list)
+    silent: list[tuple[int, str]] = field(default_factory=list)
 
     def add(self, seed: int, outcome: Outcome) -> None:
         self.inputs += 1
@@ -68,13 +75,17 @@ class Tally:
         elif outcome.kind == "valid":
             self.valid += 1
         else:
-            (self.hangs if outcome.kind == "hang" else self.tracebacks).append(
-                (seed, outcome.detail))
+            {"hang": self.hangs, "silent": self.silent}.get(
+                outcome.kind, self.tracebacks).append((seed, outcome.detail))
+
+    @property
+    def bad(self) -> list[tuple[int, str]]:
+        return self.tracebacks + self.hangs + self.silent
 
     def line(self) -> str:
         return (f"{self.surface}: {self.inputs} inputs, {self.refused} clean refusals, "
                 f"{self.valid} valid results, {len(self.tracebacks)} tracebacks, "
-                f"{len(self.hangs)} hangs")
+                f"{len(self.hangs)} hangs, {len(self.silent)} silent accepts")
 
 
 # -- mutations ----------------------------------------------------------------------------------
@@ -161,6 +172,8 @@ class Case:
     argv: list[str] | None = None
     call: Callable[[], Any] | None = None
     setup: Callable[[], None] | None = None
+    #: The oracle, asked after a valid result: why the input is malformed, or None.
+    oracle: Callable[[], str | None] | None = None
 
 
 def _drn_seeds() -> list[str]:
@@ -201,12 +214,42 @@ def _drn_case(rng, work: Path) -> Case:
     text = mutate_numbers(seed, rng) if rng.random() < 0.5 else mutate_text(seed, rng)
     path = work / "m.drn"
     path.write_text(text, encoding="utf-8", errors="surrogatepass")
+    oracle = lambda: _storm_disagrees(path)       # noqa: E731
     if rng.random() < 0.25:
-        return Case(["mdp", "pmax", str(path), "--ltl", "F a & G !b"])
+        return Case(["mdp", "pmax", str(path), "--ltl", "F a & G !b"], oracle=oracle)
     method = ["vi", "pi", "lp"][int(rng.integers(3))]
     reward = "r" if rng.random() < 0.9 else "cost"
     return Case(["mdp", "discounted", str(path), "--reward", reward, "--gamma",
-                 str(rng.choice([0.5, 0.9, 0.999])), "--method", method, "--json"])
+                 str(rng.choice([0.5, 0.9, 0.999])), "--method", method, "--json"],
+                oracle=oracle)
+
+
+def _storm_disagrees(path: Path) -> str | None:
+    """Storm's reading of a DRN file that ltlcert accepted, compared with ltlcert's: the
+    numbers of states, choices and transitions, the initial states and every label's states
+    (Storm's ``init`` label is ltlcert's initial states)."""
+    import stormpy
+
+    from ltlcert.mdp.drn import read_drn
+
+    ours = read_drn(path)
+    try:
+        sm = stormpy.build_model_from_drn(str(path))
+    except Exception as e:  # noqa: BLE001 — any refusal by Storm is the finding
+        return f"Storm refuses a file ltlcert accepted: {type(e).__name__}: {str(e)[:200]}"
+    got = (sm.nr_states, sm.nr_choices, sm.nr_transitions)
+    want = (ours.n_states, ours.n_choices, ours.n_transitions)
+    if got != want:
+        return f"Storm reads (states, choices, transitions) {got}, ltlcert {want}"
+    if sorted(sm.initial_states) != sorted(ours.initial.tolist()):
+        return "Storm and ltlcert read other initial states"
+    storm_labels = set(sm.labeling.get_labels()) - {"init"}
+    if storm_labels != set(ours.labels):
+        return f"labels: Storm {sorted(storm_labels)}, ltlcert {sorted(ours.labels)}"
+    for name in storm_labels:
+        if sorted(sm.labeling.get_states(name)) != np.flatnonzero(ours.labels[name]).tolist():
+            return f"label {name!r}: Storm and ltlcert read other states"
+    return None
 
 
 def _hoa_case(rng, work: Path) -> Case:
@@ -233,14 +276,32 @@ def _npz_case(rng, work: Path) -> Case:
     src = next((_REPORT / "archive" / "runs").iterdir())
     run = work / src.name
     shutil.copytree(src, run)
+    oracle = None
     if rng.random() < 0.7:
         p = run / "policy.npz"
         p.write_bytes(mutate_bytes(p.read_bytes(), rng))
+        oracle = lambda: _npz_malformed(p, src / "policy.npz")     # noqa: E731
     else:
         p = run / "config.json"
         p.write_text(_dump(mutate_json(json.loads(p.read_text()), rng)))
     return Case(["evaluate", str(run), "--initial-states", "2", "--horizon", "3",
-                 "--no-write", "--json"])
+                 "--no-write", "--json"], oracle=oracle)
+
+
+def _npz_malformed(path: Path, original: Path) -> str | None:
+    """numpy's own reading of a mutated policy that ltlcert accepted: it must load, with the
+    original's members, shapes and floating-point dtypes."""
+    with np.load(original, allow_pickle=False) as f:
+        want = {k: f[k].shape for k in f.files}
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            got = {k: (f[k].shape, f[k].dtype) for k in f.files}
+    except Exception as e:  # noqa: BLE001 — numpy cannot read it: it is malformed
+        return f"numpy cannot load a policy ltlcert accepted: {type(e).__name__}: {e}"[:300]
+    if {k: s for k, (s, _) in got.items()} != want:
+        return f"members or shapes {got} differ from the original's {want}"
+    odd = [k for k, (_, dt) in got.items() if dt.kind != "f"]
+    return f"non-float weights accepted: {odd}" if odd else None
 
 
 def _archive_case(rng, work: Path) -> Case:
@@ -253,17 +314,21 @@ def _archive_case(rng, work: Path) -> Case:
                    if p.parts[-5:-4] in (("evaluate",), ("train",)) or p.name == "done.json"
                    or p.parent.parent.name == "runs")
     target = files[int(rng.integers(len(files)))]
+    before = target.read_bytes()
     if rng.random() < 0.8:
         target.write_text(_dump(mutate_json(json.loads(target.read_text()), rng)))
     else:
         target.write_bytes(mutate_bytes(target.read_bytes(), rng))
+    oracle = None
     if rng.random() < 0.85:          # as if committed so: the record checks must catch it
         write_manifest(archive)
+    elif target.read_bytes() != before:     # tampered: the manifest must catch it
+        oracle = lambda: f"{target.name} edited, manifest not regenerated, accepted"  # noqa
     if rng.random() < 0.5:
         return Case(["demo", "--archive", str(archive), "--out", str(work / "demo"),
-                     "--jobs", "1"], setup=_echo_simulation)
+                     "--jobs", "1"], setup=_echo_simulation, oracle=oracle)
     return Case(["reproduce", *_committed_plan(), "--no-figures", "--archive", str(archive),
-                 "--out", str(work / "out"), "--work", str(work / "work")])
+                 "--out", str(work / "out"), "--work", str(work / "work")], oracle=oracle)
 
 
 def _summary_case(rng, work: Path) -> Case:
@@ -274,7 +339,29 @@ def _summary_case(rng, work: Path) -> Case:
         path.write_text(_dump(mutate_json(json.loads(src.read_text()), rng)))
     else:
         path.write_bytes(mutate_bytes(src.read_bytes(), rng))
-    return Case(["compare", str(base), str(path), "--json"])
+    return Case(["compare", str(base), str(path), "--json"],
+                oracle=lambda: _summary_malformed(path))
+
+
+def _summary_malformed(path: Path) -> str | None:
+    """What ``compare`` reads of each (config, method) entry — per-seed rates and the large
+    set's counts — checked again here: rates finite in [0, 1], counts nonnegative integers,
+    successes ≤ trials."""
+    data = json.loads(path.read_text())
+    for stem, methods in (data.items() if isinstance(data, dict) else ()):
+        for method, entry in (methods.items() if isinstance(methods, dict) else ()):
+            if not isinstance(entry, dict):
+                continue
+            rates = entry.get("success_per_seed", [])
+            if not isinstance(rates, list) or not all(
+                    type(r) in (int, float) and 0 <= r <= 1 for r in rates):
+                return f"{stem}.{method}.success_per_seed {str(rates)[:80]} accepted"
+            k, n = entry.get("success_1000_successes"), entry.get("success_1000_trials")
+            if (k, n) == (None, None):
+                continue
+            if not (type(k) is int and type(n) is int and 0 <= k <= n):
+                return f"{stem}.{method}: successes {k!r} of trials {n!r} accepted"
+    return None
 
 
 SURFACES: dict[str, Callable[[np.random.Generator, Path], Case]] = {
@@ -368,7 +455,7 @@ def run_case(case: Case, seconds: float = 60.0) -> Outcome:
             if case.call is not None:
                 try:
                     case.call()
-                    return Outcome("valid")
+                    return _ask_oracle(case)
                 except LtlcertError as e:
                     return Outcome("refused" if "\n" not in str(e) else "traceback",
                                    f"{type(e).__name__}: {e}")
@@ -394,7 +481,14 @@ def run_case(case: Case, seconds: float = 60.0) -> Outcome:
                        and "not converged" in err.getvalue()) or (
         code == 1 and case.argv[:1] == ["reproduce"]
         and "the report is partial" in err.getvalue())
-    return Outcome("valid" if ok else "traceback", f"exit {code}: {err.getvalue()[-600:]}")
+    if not ok:
+        return Outcome("traceback", f"exit {code}: {err.getvalue()[-600:]}")
+    return _ask_oracle(case)
+
+
+def _ask_oracle(case: Case) -> Outcome:
+    why = case.oracle() if case.oracle else None
+    return Outcome("silent", why) if why else Outcome("valid")
 
 
 def fuzz(surface: str, seeds, seconds: float = 60.0, tally: Tally | None = None) -> Tally:
@@ -409,7 +503,7 @@ def fuzz(surface: str, seeds, seconds: float = 60.0, tally: Tally | None = None)
 def main(surface: str, argv: list[str] | None = None) -> int:
     """``benchmarks/fuzz_<surface>.py``: fuzz for ``--minutes`` (default 1) from
     ``--start``, or replay one ``--seed``; prints the tally and each bad seed. Exit 1 if
-    there was a traceback or a hang."""
+    there was a traceback, a hang or a silent accept."""
     import argparse
     import time
 
@@ -429,6 +523,6 @@ def main(surface: str, argv: list[str] | None = None) -> int:
         fuzz(surface, [seed], args.bound, tally)
         seed += 1
     print(f"{tally.line()} (seeds {args.start}..{seed - 1}, {args.minutes:g} min)")
-    for s, detail in tally.tracebacks + tally.hangs:
+    for s, detail in tally.bad:
         print(f"  seed {s}: {detail.splitlines()[0] if detail else ''}")
-    return int(bool(tally.tracebacks or tally.hangs))
+    return int(bool(tally.bad))

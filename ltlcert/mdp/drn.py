@@ -61,6 +61,7 @@ __all__ = ["read_drn", "write_drn", "drn_text", "check_drn_target"]
 
 _SUPPORTED = {"MDP", "DTMC"}
 _INT = re.compile(r"[0-9]+")        # str.isdigit also accepts "²", which int() refuses
+_HEADER_VALUE = re.compile(r" \S.*")     # "@type: MDP": Storm takes the value after ": "
 _INT_LIMIT = 2 ** 63                # indices are stored as int64
 #: Longest integer token read (2**63 has 19 digits): longer ones are refused before int(),
 #: whose cost grows with the digits (and which refuses more than 4,300 of them).
@@ -137,9 +138,17 @@ class _Parser:
                 continue
             if not line or line.startswith("//"):
                 continue
+            if raw != line:           # Storm reads header lines as they are: ' 2' is no number
+                raise self.error(f"whitespace around {line[:40]!r} in the header (Storm refuses "
+                                 f"it)", i)
             if line.startswith("@"):
-                key, _, value = line[1:].partition(":")
+                key, colon, value = line[1:].partition(":")
+                if colon and not _HEADER_VALUE.fullmatch(value):
+                    raise self.error(f"expected '@{key}: <value>' with one space after the "
+                                     f"colon (Storm reads the value from there), got {line!r}", i)
                 key = key.strip()
+                if key in self.header:
+                    raise self.error(f"@{key} given twice", i)
                 if key == "model":
                     self.check_header(i)
                     return i
@@ -195,14 +204,17 @@ class _Parser:
         for i in range(start, len(lines)):
             lineno = i + 1
             line = lines[i].strip()
-            if not line or line.startswith("//"):
+            if line.startswith("//") or not lines[i]:
                 continue
+            if not line:     # Storm skips empty lines but reads this as a transition
+                raise self.error("a line of only whitespace inside @model (Storm refuses it)",
+                                 lineno)
             head, _, rest = line.partition(" ")
             if head == "state":
                 state, reward, names = self.state_line(rest, lineno, len(choice_start))
                 choice_start.append(len(choice_line))
                 state_reward.append(reward or [0.0] * n_rewards)
-                for name in names:
+                for name in dict.fromkeys(names):    # a label listed twice holds once
                     if name == "init":
                         initial.append(state)
                     else:
@@ -218,8 +230,12 @@ class _Parser:
                 if not choice_line:
                     raise self.error("a transition before the first action", lineno)
                 target, _, prob = line.partition(":")
-                if not _INT.fullmatch(target.strip()):
-                    raise self.error(f"expected 'successor : probability', got {line!r}", lineno)
+                # Storm reads the successor up to the space before ':' and drops one character
+                # after it: '2: 0.5' is refused there, and '0 :1.5e-1' would read as .5e-1
+                if not (_INT.fullmatch(target[:-1]) and target[-1:] == " "
+                        and prob[:1].isspace()):
+                    raise self.error(f"expected 'successor : probability' (one space each side "
+                                     f"of ':', as Storm reads it), got {line!r}", lineno)
                 cols.append(self.index(target.strip(), "successor", lineno,
                                        int(self.header["nr_states"])))
                 rows.append(len(choice_line) - 1)
@@ -243,7 +259,7 @@ class _Parser:
 
     def state_line(self, rest: str, lineno: int, expected: int):
         tokens = rest.split(maxsplit=1)
-        if not tokens or not _INT.fullmatch(tokens[0]):
+        if not tokens or not _INT.fullmatch(tokens[0]) or rest[:1].isspace():
             raise self.error("expected 'state <index> [rewards] labels'", lineno)
         state = self.index(tokens[0], "state", lineno)
         if state != expected:

@@ -290,3 +290,68 @@ def test_write_is_atomic_with_a_unique_temp_and_open_mode(tmp_path, monkeypatch)
     os.umask(umask)
     assert (tmp_path / "m.drn").stat().st_mode & 0o777 == 0o666 & ~umask
     same(m, read_drn(tmp_path / "m.drn"))
+
+
+@pytest.mark.parametrize("blank, storm_reads_it", [("", True), ("\t", False), ("  ", False)])
+def test_blank_lines_inside_the_model_are_read_as_storm_reads_them(tmp_path, blank,
+                                                                    storm_reads_it):
+    # Storm skips an empty line but takes a line of only whitespace for a transition and
+    # refuses the file: ltlcert accepts exactly what Storm accepts (found by the fuzzer's
+    # Storm oracle).
+    path = tmp_path / "m.drn"
+    path.write_text(HEAD + GOOD.replace("\t\t1 : 1\nstate 1", f"\t\t1 : 1\n{blank}\nstate 1"))
+    try:
+        stormpy.build_model_from_drn(str(path))
+        storm_ok = True
+    except RuntimeError:
+        storm_ok = False
+    assert storm_ok == storm_reads_it
+    if storm_reads_it:
+        assert read_drn(path).n_states == 2
+    else:
+        with pytest.raises(DRNError, match=r"line 14: a line of only whitespace"):
+            read_drn(path)
+
+
+@pytest.mark.parametrize("text, match", [
+    (HEAD.replace("@nr_states\n2\n", "@nr_states\n2\n@nr_states\n2\n"),
+     r"line 8: @nr_states given twice"),
+    (HEAD.replace("@parameters", " @parameters"), r"line 2: whitespace around '@parameters'"),
+])
+def test_header_lines_storm_refuses_are_refused(tmp_path, text, match):
+    # Found by the fuzzer's Storm oracle: both files were read by ltlcert, refused by Storm.
+    path = tmp_path / "m.drn"
+    path.write_text(text + GOOD)
+    with pytest.raises(RuntimeError, match="WrongFormat"):
+        stormpy.build_model_from_drn(str(path))
+    with pytest.raises(DRNError, match=match):
+        read_drn(path)
+
+
+def test_a_label_listed_twice_on_a_state_holds_once():
+    m = read_drn(HEAD + GOOD.replace("state 0 init", "state 0 init a init a"))
+    assert m.initial.tolist() == [0] and m.labels["a"].tolist() == [True, False]
+
+
+@pytest.mark.parametrize("text, match", [
+    (HEAD.replace("@type: MDP", "@type:  MDP") + GOOD, r"line 1: expected '@type: <value>'"),
+    (HEAD.replace("@nr_states\n2", "@nr_states\n2 ") + GOOD, r"line 7: whitespace around '2'"),
+    (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t1: 1\nstate 1"), r"line 13: expected 'suc"),
+    (HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t1    : 1\nstate 1"), r"line 13: expected"),
+    (HEAD + GOOD.replace("state 1\n", "state  1\n"), r"line 14: expected 'state <index>"),
+])
+def test_spacing_that_storm_refuses_is_refused(tmp_path, text, match):
+    # Found by the fuzzer's Storm oracle: Storm reads these fields at fixed offsets.
+    path = tmp_path / "m.drn"
+    path.write_text(text)
+    with pytest.raises(RuntimeError, match="WrongFormat|InvalidType"):
+        stormpy.build_model_from_drn(str(path))
+    with pytest.raises(DRNError, match=match):
+        read_drn(path)
+
+
+def test_a_character_storm_would_drop_after_the_colon_is_refused(tmp_path):
+    # Storm drops the character after ':' — '0 :1.5e-1' would be .5e-1 there, 0.15 here.
+    text = HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t0 :1.5e-1\n\t\t1 : 0.85\nstate 1")
+    with pytest.raises(DRNError, match=r"line 13: expected 'successor : probability'"):
+        read_drn(text)
