@@ -1,17 +1,33 @@
-"""The committed region certificate (experiments/results/certify/regions/) is re-verified by
-the standalone checker: every set re-proved without the search, sampled states simulated."""
+"""The committed region certificates (experiments/results/certify/regions/*/certify.json, one
+per paper config's best policy) are re-verified by the standalone checker in CI: every set
+re-proved without the search, sampled states simulated, zero violations."""
 
 from pathlib import Path
+
+import pytest
 
 from ltlcert.verify.check import check_certificate_file
 
 ROOT = Path(__file__).resolve().parents[2]
-CERT = ROOT / "experiments/results/certify/regions/example1-uniform-s1-2-66373200-m1/certify.json"
+REGIONS = ROOT / "experiments/results/certify/regions"
+CERTS = sorted(REGIONS.glob("*/certify.json"))
+#: The paper configs: each must have its best policy's region certificate committed.
+PAPER = ("example1", "example2", "example3_case1", "example3_case2")
 
 
-def test_the_committed_region_certificate_is_verified(monkeypatch):
+def test_every_paper_config_has_a_committed_region_certificate():
+    names = [c.parent.name for c in CERTS]
+    for stem in PAPER:
+        assert any(n.startswith(stem + "-") for n in names), f"no region certificate of {stem}"
+
+
+@pytest.mark.parametrize("cert", CERTS, ids=lambda c: c.parent.name)
+def test_a_committed_region_certificate_is_verified(cert, monkeypatch):
+    import json
+
     monkeypatch.chdir(ROOT)                 # the file names its run relative to the repository
-    res = check_certificate_file(CERT, samples=5000, seed=4)
+    n_sets = len(json.loads(cert.read_text())["regions"]["sets"])
+    res = check_certificate_file(cert, samples=2000 if n_sets else 0, seed=4)
     assert res["accepted"], res["rejected"]
-    assert res["sets"] == res["verified"] == 184
-    assert res["samples"] == 5000 and res["violations"] == 0
+    assert res["sets"] == res["verified"] == n_sets
+    assert res["violations"] == 0

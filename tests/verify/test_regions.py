@@ -119,8 +119,8 @@ def test_the_checker_reproves_every_set_and_rejects_tampered_ones(strip, small):
     records = certified_sets(small)
     sets = read_sets(records, small.tables, bounds, 200)
     assert len(records) > 20 and (check_sets(ctrl, task, sets, small.settings) == 0).all()
-    sim = sample_sets(ctrl, task, sets, 200, 20000, seed=3)
-    assert sim["samples"] == 20000 and sim["violations"] == 0
+    sim = sample_sets(ctrl, task, sets, 200, 100_000, seed=3)
+    assert sim["samples"] == 100_000 and sim["violations"] == 0
     # tampered: a set at x ≤ 1 claimed to reach a (x ≥ 2) in 1 step (≥ 11 needed at 0.09 a
     # step), and a set stretched over every heading (west-facing states fail)
     far = [i for i, r in enumerate(records) if r["hi"][0] <= 1.0]
