@@ -15,6 +15,7 @@ levers; a group's median counts a seed that never reaches the target as ∞.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -106,15 +107,22 @@ def _wall_seconds(run_dir: Path, meta: dict) -> float | None:
     total = (meta.get("totals") or {}).get("wall_s") or meta.get("wall_s")
     if total:
         return float(total)
-    jobs = run_dir.parent.parent / "jobs" / "train"
-    for res in jobs.glob("**/result.json") if jobs.is_dir() else ():
+    return _train_walls(run_dir.parent.parent / "jobs" / "train").get(run_dir.name)
+
+
+@functools.lru_cache(maxsize=None)
+def _train_walls(jobs: Path) -> dict[str, float]:
+    """Run name → wall seconds of an archive's training job records, read once per archive
+    (a table of many runs would otherwise rescan them for each run)."""
+    walls: dict[str, float] = {}
+    for res in sorted(jobs.glob("**/result.json")) if jobs.is_dir() else ():
         try:
             rec = json.loads(res.read_text())
         except (OSError, json.JSONDecodeError):
             continue
-        if isinstance(rec, dict) and rec.get("run") == run_dir.name and rec.get("wall_s"):
-            return float(rec["wall_s"])
-    return None
+        if isinstance(rec, dict) and isinstance(rec.get("run"), str) and rec.get("wall_s"):
+            walls.setdefault(rec["run"], float(rec["wall_s"]))
+    return walls
 
 
 def seed_times(run_dir: str | Path, target: float | None = None, experiment: str = ""
