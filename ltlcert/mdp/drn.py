@@ -61,6 +61,9 @@ __all__ = ["read_drn", "write_drn", "drn_text", "check_drn_target"]
 
 _SUPPORTED = {"MDP", "DTMC"}
 _INT = re.compile(r"[0-9]+")        # str.isdigit also accepts "²", which int() refuses
+#: A number as Storm reads it: ASCII decimal (exponent optional) or an integer fraction.
+_NUMBER = re.compile(r"[+-]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
+                     r"|[0-9]+/[0-9]+)|[+-]?(?:inf|nan)", re.IGNORECASE)
 _HEADER_VALUE = re.compile(r" \S.*")     # "@type: MDP": Storm takes the value after ": "
 _INT_LIMIT = 2 ** 63                # indices are stored as int64
 #: Longest integer token read (2**63 has 19 digits): longer ones are refused before int(),
@@ -108,6 +111,8 @@ class _Parser:
         if len(token) > _MAX_NUMBER:
             raise self.error(f"number {token[:27]}... has {len(token)} characters; at most "
                              f"{_MAX_NUMBER} are read", line)
+        if not _NUMBER.fullmatch(token):    # float() also takes "1_0" and Unicode digits
+            raise self.error(f"expected a number, got {token!r}", line)
         try:
             value = float(Fraction(token)) if "/" in token else float(token)
         except (ValueError, ZeroDivisionError, OverflowError):

@@ -355,3 +355,16 @@ def test_a_character_storm_would_drop_after_the_colon_is_refused(tmp_path):
     text = HEAD + GOOD.replace("\t\t1 : 1\nstate 1", "\t\t0 :1.5e-1\n\t\t1 : 0.85\nstate 1")
     with pytest.raises(DRNError, match=r"line 13: expected 'successor : probability'"):
         read_drn(text)
+
+
+@pytest.mark.parametrize("prob", ["0.5\u0663", "0.5_0", "\u0660.5"])
+def test_numbers_are_ascii_as_storm_reads_them(tmp_path, prob):
+    # Python's float() reads Unicode digits and underscores; Storm does not (found by the
+    # fuzzer's Storm oracle): such a number is refused, not read as another value.
+    text = HEAD + GOOD.replace("\t\t1 : 1\nstate 1", f"\t\t0 : {prob}\n\t\t1 : 0.5\nstate 1")
+    path = tmp_path / "m.drn"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(RuntimeError, match="WrongFormat"):
+        stormpy.build_model_from_drn(str(path))
+    with pytest.raises(DRNError, match=r"line 13: expected a number"):
+        read_drn(path)
