@@ -56,9 +56,23 @@ def check_seed_range(first: int, count: int, what: str) -> None:
 
 
 def _num(key: str, x: Any) -> float:
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-        raise ConfigError(f"{key} must be a finite number, got {x!r}")
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not is_finite_number(x):
+        raise ConfigError(f"{key} must be a finite number, got {_short(x)}")
     return float(x)
+
+
+def is_finite_number(x: int | float) -> bool:
+    """Finite as a float: an integer beyond float's range (TOML reads any number of digits)
+    is not, where math.isfinite would raise OverflowError."""
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
+
+
+def _short(x: Any) -> str:
+    text = repr(x)
+    return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
 
 
 def _int(key: str, x: Any) -> int:

@@ -110,6 +110,9 @@ def test_round_trip_with_ddpg_table(tmp_path):
      r"evaluation\.starts\[0\]: \(2\.0, 2\.0\) lies inside region 'b'"),
     ("evaluation.starts", [[0, 0, 0], [9, 0, 0]],
      r"evaluation\.starts\[1\]: \(9\.0, 0\.0\) lies outside the workspace"),
+    # TOML reads integers of any length; one beyond float's range was an OverflowError
+    # (found by the 10-minute fuzz run)
+    ("reward.r_d", -10 ** 400, r"reward\.r_d must be a finite number, got -1000.*402 characters"),
 ])
 def test_bad_values_name_the_key(path, value, message):
     d = base()

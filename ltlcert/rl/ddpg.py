@@ -32,6 +32,7 @@ from typing import Any, Iterator, Mapping, NamedTuple
 import numpy as np
 import torch
 
+from ltlcert.config import is_finite_number
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl.networks import BatchedMLP
 
@@ -218,7 +219,7 @@ def _check_finite(cfg: DDPGConfig) -> None:
     # NaN passes every range check (nan < 0 is False) and inf passes the one-sided ones.
     for f in dataclasses.fields(cfg):
         v = getattr(cfg, f.name)
-        finite = isinstance(v, (int, float)) and math.isfinite(v)
+        finite = isinstance(v, (int, float)) and is_finite_number(v)
         if f.type in (float, "float") and not finite:
             raise ConfigError(f"ddpg.{f.name} must be a finite number, got {v!r}")
 
@@ -226,7 +227,7 @@ def _check_finite(cfg: DDPGConfig) -> None:
 def _check_positive(cfg: DDPGConfig, keys: tuple[str, ...], allow_zero=()) -> None:
     for key in keys:
         v = getattr(cfg, key)
-        if not (math.isfinite(v) and (v > 0 or (v == 0 and key in allow_zero))):
+        if not (is_finite_number(v) and (v > 0 or (v == 0 and key in allow_zero))):
             raise ConfigError(f"ddpg.{key} must be {'≥' if key in allow_zero else '>'} 0 "
                               f"and finite, got {v}")
 

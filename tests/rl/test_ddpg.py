@@ -220,3 +220,12 @@ def test_config_caps_hidden_widths():
     with pytest.raises(ConfigError,
                        match=r"ddpg\.hidden must be .* \[1, 65536\], got \[100000000\]"):
         DDPGConfig.from_dict({"hidden": [100000000]})
+
+
+def test_an_integer_beyond_float_range_is_a_config_error():
+    # TOML reads integers of any length (found by the 10-minute fuzz run: OverflowError).
+    from ltlcert.errors import ConfigError
+    from ltlcert.rl.ddpg import DDPGConfig
+
+    with pytest.raises(ConfigError, match="ddpg.tau must be"):
+        DDPGConfig(tau=10 ** 400)
