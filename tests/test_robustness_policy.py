@@ -94,3 +94,25 @@ def test_foreign_members_and_pickles_are_refused(run, capsys):
     with zipfile.ZipFile(run / POLICY_FILE, "a") as zf:
         zf.writestr("evil.pkl", b"cos\nsystem\n(S'true'\ntR.")
     _refused(run, capsys, "member 'evil.pkl': not an array of a policy")
+
+
+@pytest.mark.parametrize("path, value, match", [
+    # found by the 10-minute fuzz run of the npz surface (its config.json branch)
+    (("n_seeds",), -1, r"n_seeds must be an integer in \[0, 2\*\*63\), got -1"),
+    (("n_seeds",), float("inf"), r"n_seeds must be an integer"),     # OverflowError
+    (("n_seeds",), 10 ** 9, r"the config says \[64, 64\] and 1000000000"),   # 39 TB alloc
+    (("seed",), 10 ** 40, r"seed must be an integer"),
+    (("ddpg", "hidden"), [32, 64], r"actor has hidden sizes \[64, 64\]"),
+    (("ddpg", "epsilon_explore"), 10 ** 400, r"ddpg.epsilon_explore must be a finite number"),
+])
+def test_a_config_json_that_does_not_fit_the_arrays_is_refused_before_allocating(
+        run, capsys, path, value, match):
+    import json
+
+    meta = json.loads((run / "config.json").read_text())
+    node = meta
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    (run / "config.json").write_text(json.dumps(meta))
+    _refused(run, capsys, match)

@@ -154,6 +154,7 @@ def load_policy(policy_dir: str | os.PathLike, meta: dict[str, Any]) -> DDPG:
         dcfg = DDPGConfig.from_dict(meta["ddpg"])
     except ConfigError as e:
         raise ConfigError(f"{Path(policy_dir)}/config.json: {e}") from e
+    _check_fits(path, arrays, dcfg, meta)
     try:
         obs_dim = int(arrays["actor_w0"].shape[1])
         agent = DDPG(obs_dim, int(arrays[f"actor_w{len(dcfg.hidden)}"].shape[2]), dcfg,
@@ -169,9 +170,32 @@ def load_policy(policy_dir: str | os.PathLike, meta: dict[str, Any]) -> DDPG:
                                              f"config needs {tuple(dst.shape)}")
                         dst.copy_(src)
             torch._foreach_copy_(agent._target, agent._online)
-    except (KeyError, IndexError, TypeError, ValueError) as e:
-        raise ConfigError(f"{path} does not fit its config.json ({e})") from e
+    except (KeyError, IndexError, TypeError, ValueError, OverflowError, RuntimeError) as e:
+        first = str(e).splitlines()[0] if str(e) else type(e).__name__   # torch adds frames
+        raise ConfigError(f"{path} does not fit its config.json ({first[:200]})") from e
     return agent
+
+
+def _check_fits(path: Path, arrays: dict[str, np.ndarray], dcfg: DDPGConfig,
+                meta: dict[str, Any]) -> None:
+    """The config's members, seed and hidden sizes are the arrays' own, checked before any
+    network is allocated (a config.json saying hidden = [10**9] would allocate it)."""
+    where = f"{path} does not fit its config.json"
+    n, seed = meta.get("n_seeds"), meta.get("seed")
+    for key, value in (("n_seeds", n), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < 2 ** 63:
+            raise ConfigError(f"{where}: {key} must be an integer in [0, 2**63), got "
+                              f"{str(value)[:40]}")
+    for name in _NETS:
+        layers = [arrays.get(f"{name}_w{k}") for k in range(len(dcfg.hidden) + 1)]
+        if any(w is None for w in layers):
+            raise ConfigError(f"{where}: {name} has not {len(dcfg.hidden) + 1} layers "
+                              f"(hidden = {list(dcfg.hidden)})")
+        sizes = tuple(int(w.shape[2]) for w in layers[:-1])
+        if sizes != tuple(dcfg.hidden) or any(int(w.shape[0]) != n for w in layers):
+            raise ConfigError(f"{where}: {name} has hidden sizes {list(sizes)} and "
+                              f"{int(layers[0].shape[0])} members; the config says "
+                              f"{list(dcfg.hidden)[:8]} and {n}")
 
 
 class DeployedPolicy:
