@@ -1,7 +1,9 @@
 """The table of the committed region certificates: for each certify.json under
 experiments/results/certify/regions/, the certified share of the satisfiable (x, y, θ) volume
 per automaton state, the number of sets, the sampled states and violations of its check, and
-the search's seconds within the command's budget. `python experiments/scripts/regions_table.py` rewrites
+the search's seconds within the command's budget, and how the certified float64 controller's
+simulation of the evaluation states (certify.json's "starts") compares with the committed
+float32 evaluation record of the same member: states where the two disagree on success. `python experiments/scripts/regions_table.py` rewrites
 experiments/results/certify/regions/table.md; tests/verify/test_committed_regions.py checks
 that the committed table is what the certificates say."""
 
@@ -26,21 +28,47 @@ def rows(regions: Path = REGIONS) -> list[dict]:
                     "best": max(shares.items(), key=lambda kv: kv[1]),
                     "sets": len(reg["sets"]), "samples": reg["check"]["samples"],
                     "violations": reg["check"]["violations"],
+                    "disagree": _disagreements(d),
                     "wall_s": d["settings"].get("seconds"),
                     "budget": d["settings"].get("budget")})
     return out
 
 
+def _record(d: dict) -> dict | None:
+    """The committed float32 evaluation record of the certificate's run and member."""
+    run = ROOT / d["run"]
+    for rec_path in sorted(run.parent.parent.glob("jobs/evaluate/*/*/*/result.json")):
+        rec = json.loads(rec_path.read_text())
+        if rec.get("run") == run.name and rec.get("member") == d["member"]:
+            return rec
+    return None
+
+
+def _disagreements(d: dict) -> str:
+    rec = _record(d)
+    if rec is None:
+        return "no record"
+    out = []
+    for key, name in (("eval30", "eval"), ("eval1000", "tight")):
+        start = d["starts"][key]
+        failing64 = set(start["failing_indices"])
+        ok32 = rec[name]["success"]
+        n = sum((i not in failing64) != bool(ok) for i, ok in enumerate(ok32))
+        out.append(f"{n} of {start['n']}")
+    return ", ".join(out)
+
+
 def markdown(table: list[dict]) -> str:
     lines = ["| certificate | config | arithmetic | certified of satisfiable, from q₀ | "
-             "best automaton state | sets | sampled states | violations | search s (budget) |",
-             "|---|---|---|---:|---|---:|---:|---:|---:|"]
+             "best automaton state | sets | sampled states | violations | search s (budget) | "
+             "float64 vs float32 record: states that disagree (30, 1,000) |",
+             "|---|---|---|---:|---|---:|---:|---:|---:|---|"]
     for r in table:
         q, share = r["best"]
         wall = "–" if r["wall_s"] is None else f"{r['wall_s']:.0f} ({r['budget']:.0f})"
         lines.append(f"| {r['certificate']} | {r['config']} | {r['arithmetic']} | "
                      f"{100 * r['q0']:.2f}% | {q}: {100 * share:.2f}% | {r['sets']} | "
-                     f"{r['samples']:,} | {r['violations']} | {wall} |")
+                     f"{r['samples']:,} | {r['violations']} | {wall} | {r['disagree']} |")
     return "\n".join(lines) + "\n"
 
 
