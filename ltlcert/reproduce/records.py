@@ -49,7 +49,7 @@ def read_record(path: Path, archive: Path) -> dict[str, Any]:
 
 
 def check_run_name(res: dict[str, Any], where: str) -> str:
-    run = res["run"]
+    run = res.get("run")
     if not isinstance(run, str) or not _RUN_NAME.fullmatch(run):
         raise ConfigError(f"{where}: 'run' must name a directory of the archive's runs/ "
                           f"(one plain name, no '/' or '..'), got {run!r}")
@@ -111,7 +111,7 @@ def check_job_files(job_dir: Path, archive: Path) -> None:
     kind = job_dir.relative_to(archive / "jobs").parts[0]
     if "run" in res:
         check_run_name(res, where)
-    if kind == "evaluate" and "run" in res:
+    if kind == "evaluate":     # every evaluation names its run: one without is malformed
         check_evaluation(res, path, archive)
         if isinstance(res.get("episode_steps"), bool) or not isinstance(
                 res.get("episode_steps"), int):

@@ -154,6 +154,9 @@ def test_manifest_command_writes_and_checks(archive, capsys):
     ("jobs/evaluate/example1/uniform/s0/done.json", b"[1, 2]", "a record is a JSON object"),
     ("jobs/evaluate/example1/uniform/s0/done.json", b'{"key": 5}', "'key' must be a string"),
     ("jobs/train/example1/uniform/s0/result.json", None, "'cpu' has the wrong type"),
+    # an evaluation without its "run" skipped every check (KeyError in the report; found by
+    # the 10-minute fuzz run of the archive surface)
+    ("jobs/evaluate/example1/uniform/s0/result.json", "drop-run", "'run' must"),
 ])
 def test_report_only_checks_every_imported_record(archive, tmp_path, capsys, target, content,
                                                   message):
@@ -161,6 +164,10 @@ def test_report_only_checks_every_imported_record(archive, tmp_path, capsys, tar
     if content is None:
         rec = json.loads(path.read_text())
         rec["cpu"] = 5
+        content = json.dumps(rec).encode()
+    elif content == "drop-run":
+        rec = json.loads(path.read_text())
+        del rec["run"], rec["episode_steps"]
         content = json.dumps(rec).encode()
     path.write_bytes(content)
     write_manifest(archive)
