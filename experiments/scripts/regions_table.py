@@ -22,7 +22,9 @@ def rows(regions: Path = REGIONS) -> list[dict]:
     for cert in sorted(regions.glob("*/certify.json")):
         d = json.loads(cert.read_text())
         reg = d["regions"]
-        shares = {f"q{v['q']}": v["certified_of_satisfiable"] for v in reg["volumes"]}
+        # a state whose satisfiable volume is 0 has no share (None): it is not counted
+        shares = {f"q{v['q']}": v["certified_of_satisfiable"] for v in reg["volumes"]
+                  if v["certified_of_satisfiable"] is not None}
         out.append({"certificate": cert.parent.name, "config": d["experiment"] if isinstance(d["experiment"], str) else d["experiment"]["name"],
                     "arithmetic": d["arithmetic"], "q0": shares.get("q0", 0.0),
                     "best": max(shares.items(), key=lambda kv: kv[1]),

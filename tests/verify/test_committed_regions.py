@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from ltlcert.verify.check import check_certificate_file
 
 ROOT = Path(__file__).resolve().parents[2]
 REGIONS = ROOT / "experiments/results/certify/regions"
@@ -22,12 +21,27 @@ def test_every_paper_config_has_a_committed_region_certificate():
 
 
 @pytest.mark.parametrize("cert", CERTS, ids=lambda c: c.parent.name)
-def test_a_committed_region_certificate_is_verified(cert, monkeypatch):
+def test_a_committed_region_certificate_is_verified(cert, monkeypatch, capsys):
     import json
+
+    from ltlcert.cli import main
 
     monkeypatch.chdir(ROOT)                 # the file names its run relative to the repository
     n_sets = len(json.loads(cert.read_text())["regions"]["sets"])
-    res = check_certificate_file(cert, samples=2000 if n_sets else 0, seed=4)
-    assert res["accepted"], res["rejected"]
+    code = main(["check-certificate", str(cert.relative_to(ROOT)), "--samples",
+                 "2000" if n_sets else "0", "--seed", "4", "--json"])
+    res = json.loads(capsys.readouterr().out)
+    assert code == 0 and res["accepted"], res["rejected"]
     assert res["sets"] == res["verified"] == n_sets
     assert res["violations"] == 0
+
+
+def test_the_committed_table_is_what_the_certificates_say():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "regions_table", ROOT / "experiments/scripts/regions_table.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert (REGIONS / "table.md").read_text() == mod.markdown(mod.rows()), (
+        "run `python experiments/scripts/regions_table.py` and commit table.md")
