@@ -116,3 +116,19 @@ def test_a_config_json_that_does_not_fit_the_arrays_is_refused_before_allocating
     node[path[-1]] = value
     (run / "config.json").write_text(json.dumps(meta))
     _refused(run, capsys, match)
+
+
+def test_a_header_numpy_cannot_tokenize_is_refused(run, capsys):
+    # found by the 10-minute npz fuzz rerun: numpy's header parser raised tokenize.TokenError
+    arrays = _arrays(run)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        for name, a in arrays.items():
+            data = io.BytesIO()
+            np.save(data, a)
+            raw = data.getvalue()
+            if name == "actor_w0":           # an unclosed brace in the header dict
+                raw = raw.replace(b"'descr'", b"{'descr'", 1)
+            zf.writestr(f"{name}.npy", raw)
+    (run / POLICY_FILE).write_bytes(buf.getvalue())
+    _refused(run, capsys, "not a readable policy file")

@@ -31,6 +31,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -114,7 +115,8 @@ def read_policy_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
             return {info.filename[:-4]: _member(zf, info, path) for info in infos}
     except ConfigError:
         raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+    except (OSError, ValueError, EOFError, SyntaxError, tokenize.TokenError,
+            zipfile.BadZipFile, zlib.error) as e:      # numpy tokenizes a .npy header
         raise ConfigError(f"{path}: not a readable policy file ({type(e).__name__}: "
                           f"{str(e).splitlines()[0] if str(e) else ''})") from None
 
