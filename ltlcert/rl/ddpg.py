@@ -206,7 +206,7 @@ def _brief(value: Any) -> str:
 def _coerce(key: str, value: Any, hint: Any) -> Any:
     """Check ``value`` against a field's type (ints accepted for floats), naming ``key``."""
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
-        if not is_finite_number(value):      # float() of a 400-digit int overflows
+        if isinstance(value, int) and not is_finite_number(value):   # float() overflows
             raise ConfigError(f"{key} must be a finite number, got {_brief(value)}")
         return float(value)
     if hint is int and isinstance(value, int) and not isinstance(value, bool):
