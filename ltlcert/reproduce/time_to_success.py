@@ -77,7 +77,7 @@ def variant_of(meta: dict) -> str:
     """``unguided``, or the run's active ``[guidance]`` levers as they act, e.g. ``shaping=1
     explore=0.5→0/200,000``: an exploration that decays to 0 after one step is none, and a
     probability ≥ 1 that never decays is ``controller always``; the reward kind is added when
-    it is not R_p."""
+    it is not R_p, and the CAPS smoothness term where it is on."""
     exp = meta.get("experiment", {})
     g = exp.get("guidance") or {}
     parts = []
@@ -96,6 +96,9 @@ def variant_of(meta: dict) -> str:
                      + (f"+qfilter{g['bc_weight']:g}" if g.get("bc_weight") else ""))
     if g and tuple(g.get("grid", (40, 40, 24))) != (40, 40, 24):
         parts.append("grid=" + "x".join(str(int(x)) for x in g["grid"]))
+    caps = (meta.get("ddpg") or {}).get("smoothness")
+    if caps:                     # the CAPS term changes the training too (issue 27)
+        parts.append(f"caps={caps:g}/σ{(meta.get('ddpg') or {}).get('smoothness_sigma', 0.05):g}")
     kind = exp.get("reward", {}).get("kind", "paper")
     label = " ".join(parts) or "unguided"
     return label if kind == "paper" else f"{label} [{kind}]"
