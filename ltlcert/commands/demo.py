@@ -143,6 +143,21 @@ def _recheck_summary(seeds) -> str:
 
 
 def _config_data(archive: Path, run: str) -> dict:
+    """The run's experiment config, validated as a config before the figures read it (an
+    archived config.json without it, or with a string in its place, was a KeyError or a
+    TypeError; found by the 10-minute archive fuzz run)."""
+    from ltlcert.config import config_from_dict
+    from ltlcert.errors import ConfigError
     from ltlcert.inputs import read_json
 
-    return read_json(archive / "runs" / run / "config.json")["experiment"]
+    path = archive / "runs" / run / "config.json"
+    data = read_json(path)
+    exp = data.get("experiment") if isinstance(data, dict) else None
+    if not isinstance(exp, dict):
+        raise ConfigError(f"{path}: 'experiment' must be the run's config (a table), got "
+                          f"{str(exp)[:40]!r}")
+    try:
+        config_from_dict(exp, source=str(path))
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+    return exp

@@ -173,3 +173,23 @@ def test_report_only_checks_every_imported_record(archive, tmp_path, capsys, tar
     write_manifest(archive)
     code, err = _report_only(archive, tmp_path, capsys)       # a traceback before
     assert code == 2 and target in err and message in err and len(err.splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("experiment", [None, "9" * 40, {"name": "example1"}])
+def test_demo_refuses_a_run_config_that_is_not_a_config(archive, tmp_path, capsys, experiment):
+    # found by the 10-minute archive fuzz rerun: KeyError / TypeError in demo's figures
+    run = next((archive / "runs").iterdir())
+    meta = json.loads((run / "config.json").read_text())
+    meta["experiment"] = experiment
+    (run / "config.json").write_text(json.dumps(meta))
+    write_manifest(archive)
+    from ltlcert.fuzz import _echo_simulation
+
+    undo = _echo_simulation()
+    try:
+        code = main(["-q", "demo", "--archive", str(archive), "--out", str(tmp_path / "demo"),
+                     "--jobs", "1"])
+    finally:
+        undo()
+    err = capsys.readouterr().err
+    assert code == 2 and "config.json" in err and len(err.strip().splitlines()) == 1, err

@@ -456,7 +456,13 @@ def test_committed_screening_claims():
     assert all(max(rows[r]["success"]) == 0 for r in rows
                if r.startswith("patrol") and r not in ("patrol-all", "patrol-explore"))
     readme = (root / "README.md").read_text()
-    assert "2 seeds of 3 (67%, 90%)" in readme
+    assert "| guided exploration (0.5 → 0 by step 200k) | 30, 43, 0% | **67, 90, 0%** |" in readme
+    patrol = json.loads((root / "experiments/results/guided/patrol/summary.json").read_text())
+    pat = patrol["example5_patrol"]["uniform"]
+    claim = f"{100 * pat['success_mean']:.1f} ± {100 * pat['success_std']:.1f}%"
+    seeds = ", ".join(f"{100 * x:.1f}" for x in pat["success_per_seed"])
+    assert claim == "41.7 ± 39.1%" and claim in readme and claim in docs
+    assert f"| patrol | ours | guided exploration | {seeds} | {claim} |" in readme
     full = json.loads((root / "experiments/results/guided/qbc/summary.json").read_text())
     ours = full["example3_case1"]["uniform"]
     claim = f"{100 * ours['success_mean']:.1f} ± {100 * ours['success_std']:.1f}%"
