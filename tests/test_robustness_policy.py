@@ -132,3 +132,12 @@ def test_a_header_numpy_cannot_tokenize_is_refused(run, capsys):
             zf.writestr(f"{name}.npy", raw)
     (run / POLICY_FILE).write_bytes(buf.getvalue())
     _refused(run, capsys, "not a readable policy file")
+
+
+def test_an_unknown_compression_method_is_refused(run, capsys):
+    # found by the 10-minute npz fuzz rerun: zipfile's NotImplementedError escaped
+    data = bytearray((run / POLICY_FILE).read_bytes())
+    central = data.index(b"PK\x01\x02")          # the first member's central directory entry
+    data[central + 10:central + 12] = (99).to_bytes(2, "little")     # its compression method
+    (run / POLICY_FILE).write_bytes(bytes(data))
+    _refused(run, capsys, "not a readable policy file")

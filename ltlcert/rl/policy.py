@@ -116,7 +116,8 @@ def read_policy_arrays(path: str | os.PathLike) -> dict[str, np.ndarray]:
     except ConfigError:
         raise
     except (OSError, ValueError, EOFError, SyntaxError, tokenize.TokenError,
-            zipfile.BadZipFile, zlib.error) as e:      # numpy tokenizes a .npy header
+            NotImplementedError, zipfile.BadZipFile, zlib.error) as e:
+        # numpy tokenizes a .npy header; zipfile refuses an unknown compression method
         raise ConfigError(f"{path}: not a readable policy file ({type(e).__name__}: "
                           f"{str(e).splitlines()[0] if str(e) else ''})") from None
 
