@@ -157,7 +157,7 @@ def _config_data(archive: Path, run: str) -> dict:
         raise ConfigError(f"{path}: 'experiment' must be the run's config (a table), got "
                           f"{str(exp)[:40]!r}")
     try:
-        config_from_dict(exp, source=str(path))
+        cfg = config_from_dict(exp, source=str(path))
     except ConfigError as e:
         raise ConfigError(f"{path}: {e}") from None
-    return exp
+    return cfg.to_dict()     # every key the figures read, defaults filled in

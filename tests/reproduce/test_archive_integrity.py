@@ -193,3 +193,15 @@ def test_demo_refuses_a_run_config_that_is_not_a_config(archive, tmp_path, capsy
         undo()
     err = capsys.readouterr().err
     assert code == 2 and "config.json" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_demo_reads_a_run_config_through_the_config_reader(archive):
+    # found by the 10-minute archive fuzz rerun: a config.json without evaluation.starts (a
+    # valid config: the key has a default) was a KeyError in demo's figures
+    from ltlcert.commands.demo import _config_data
+
+    run = next((archive / "runs").iterdir())
+    meta = json.loads((run / "config.json").read_text())
+    del meta["experiment"]["evaluation"]["starts"]
+    (run / "config.json").write_text(json.dumps(meta))
+    assert "starts" in _config_data(archive, run.name)["evaluation"]
