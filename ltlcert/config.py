@@ -57,7 +57,7 @@ def check_seed_range(first: int, count: int, what: str) -> None:
 
 def _num(key: str, x: Any) -> float:
     if isinstance(x, bool) or not isinstance(x, (int, float)) or not is_finite_number(x):
-        raise ConfigError(f"{key} must be a finite number, got {_short(x)}")
+        raise ConfigError(f"{key} must be a finite number, got {short_repr(x)}")
     return float(x)
 
 
@@ -70,7 +70,8 @@ def is_finite_number(x: int | float) -> bool:
         return False
 
 
-def _short(x: Any) -> str:
+def short_repr(x: Any) -> str:
+    """``repr(x)``, cut to 40 characters with its length when longer than 60 (error messages)."""
     text = repr(x)
     return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
 

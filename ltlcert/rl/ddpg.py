@@ -32,7 +32,7 @@ from typing import Any, Iterator, Mapping, NamedTuple
 import numpy as np
 import torch
 
-from ltlcert.config import is_finite_number
+from ltlcert.config import is_finite_number, short_repr
 from ltlcert.errors import ConfigError, TrainingError
 from ltlcert.rl.networks import BatchedMLP
 
@@ -198,16 +198,11 @@ def caps_smoothness(actor, obs: torch.Tensor, pi: torch.Tensor, noise: torch.Ten
     return cache_t, diff * (1.0 - pi * pi), -diff * (1.0 - pi_t * pi_t)
 
 
-def _brief(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
-
-
 def _coerce(key: str, value: Any, hint: Any) -> Any:
     """Check ``value`` against a field's type (ints accepted for floats), naming ``key``."""
     if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
         if isinstance(value, int) and not is_finite_number(value):   # float() overflows
-            raise ConfigError(f"{key} must be a finite number, got {_brief(value)}")
+            raise ConfigError(f"{key} must be a finite number, got {short_repr(value)}")
         return float(value)
     if hint is int and isinstance(value, int) and not isinstance(value, bool):
         return value
