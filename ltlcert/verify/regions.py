@@ -443,8 +443,8 @@ def certified_sets(cert: Certificate) -> list[dict]:
 def satisfiable_cells(cfg, task, grid=(40, 40, 24), deadline: float = np.inf
                       ) -> tuple[Partition, np.ndarray | None]:
     """The cells of the grid abstraction (``ltlcert.certify.paper.config_instance``, the
-    crossval grid) and (cells, n_q) whether Pmax > 0 at (cell, q, V full): the set the
-    abstraction says is satisfiable. With a finite ``deadline`` (``time.perf_counter()``)
+    crossval grid) and (cells, n_q) whether Pmax > 0 at (cell, q, V full) of the unpruned
+    product, so for every automaton state: the set the abstraction says is satisfiable. With a finite ``deadline`` (``time.perf_counter()``)
     it is computed in a forked process that is ended at the deadline; then the mask is
     None (not computed within the budget)."""
     b = task.workspace.bounds
@@ -490,8 +490,10 @@ def _satisfiable_mask(cfg, task, grid) -> np.ndarray:
     from ltlcert.certify.paper import config_instance
 
     b = task.workspace.bounds
+    # unpruned: an automaton state that no run from (cell, q₀) reaches in the abstraction
+    # (example 3 case 2's q2) still gets its own Pmax, the denominator of its volumes
     inst, ab = config_instance(cfg, Grid(*grid, bounds=(b.xmin, b.xmax, b.ymin, b.ymax)),
-                               task=task)
+                               task=task, prune=False)
     pmax = _pmax_values(inst.prod)
     cells = np.arange(int(np.prod(grid)))
     n_q = task.ldba.n_states

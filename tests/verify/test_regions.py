@@ -219,3 +219,29 @@ def test_a_deadline_in_the_tile_simulation_leaves_tiles_unknown(strip, monkeypat
     s = cert.settings
     assert s["pairs_not_simulated"] == s["pairs"] == 64 and s["pairs_tried"] == 0
     assert not cert.refuted.any() and not cert.certified.any()
+
+
+def test_satisfiable_mask_covers_states_unreachable_from_q0():
+    """The volumes' denominator is Pmax of the unpruned product: it agrees with the pruned
+    product's on (cell, q₀), and an automaton state that no abstraction run from q₀ reaches
+    (example 3 case 2's q2, which a pruned product drops, so its satisfiable volume read 0
+    while certified sets lay there) still has satisfiable cells."""
+    from ltlcert.abstraction.grid import Grid
+    from ltlcert.certify.audit import _pmax_values
+    from ltlcert.certify.paper import config_instance
+    from ltlcert.config import build_task, load_config
+    from ltlcert.verify.regions import satisfiable_cells
+
+    cfg = load_config("experiments/example3_case2.toml")
+    task = build_task(cfg)
+    grid = (8, 8, 4)
+    part, sat = satisfiable_cells(cfg, task, grid=grid)
+    assert sat.shape == (part.lo.shape[0], task.ldba.n_states)
+    b = task.workspace.bounds
+    inst, _ = config_instance(cfg, Grid(*grid, bounds=(b.xmin, b.xmax, b.ymin, b.ymax)),
+                              task=task)
+    cells = np.arange(sat.shape[0])
+    x = inst.prod.index(cells, np.zeros_like(cells), None)
+    assert (x >= 0).all() and not (inst.prod.index(cells, np.full_like(cells, 2)) >= 0).any()
+    np.testing.assert_array_equal(sat[:, 0], _pmax_values(inst.prod)[x] > 0)
+    assert sat[:, 2].any()
