@@ -467,3 +467,25 @@ def test_committed_screening_claims():
     ours = full["example3_case1"]["uniform"]
     claim = f"{100 * ours['success_mean']:.1f} ± {100 * ours['success_std']:.1f}%"
     assert claim == "64.4 ± 12.4%" and claim in readme and claim in docs
+
+
+def test_committed_full_scale_rows_of_the_readme():
+    """Each full-scale row of the README's guided table is what its report's summary.json
+    says: the seeds in order and their mean ± std."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    readme = (root / "README.md").read_text()
+    rows = {("qbc", "example1"): "| example 1 | ours | the same |",
+            ("qbc", "example3_case1"): "| example 3 case 1 | ours | shaping + demos + warm start "
+                                       "+ Q-filter |",
+            ("potential", "example3_case1"): "| example 3 case 1 | ours, potential reward | "
+                                             "the same |"}
+    for (folder, cfg), head in rows.items():
+        summary = json.loads((root / "experiments/results/guided" / folder / "summary.json")
+                             .read_text())
+        s = summary[cfg]["uniform"]
+        seeds = ", ".join(f"{100 * x:.1f}" for x in s["success_per_seed"])
+        claim = f"{100 * s['success_mean']:.1f} ± {100 * s['success_std']:.1f}%"
+        assert f"{head} {seeds} | {claim} |" in readme, (folder, cfg)
