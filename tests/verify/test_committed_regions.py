@@ -1,6 +1,8 @@
 """The committed region certificates (experiments/results/certify/regions/*/certify.json, one
-per paper config's best policy) are re-verified by the standalone checker in CI: every set
-re-proved without the search, sampled states simulated, zero violations."""
+per paper config's best policy; experiments/results/certify/smoothness/*/certify.json, one per
+seed of example 1 trained without and with the CAPS term) are re-verified by the standalone
+checker in CI: every set re-proved without the search, sampled states simulated, zero
+violations; and the committed tables are what the certificates say."""
 
 from pathlib import Path
 
@@ -9,7 +11,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 REGIONS = ROOT / "experiments/results/certify/regions"
+SMOOTHNESS = ROOT / "experiments/results/certify/smoothness"
 CERTS = sorted(REGIONS.glob("*/certify.json"))
+SMOOTH_CERTS = sorted(SMOOTHNESS.glob("*/certify.json"))
 #: The paper configs: each must have its best policy's region certificate committed.
 PAPER = ("example1", "example2", "example3_case1", "example3_case2")
 
@@ -20,7 +24,24 @@ def test_every_paper_config_has_a_committed_region_certificate():
         assert any(n.startswith(stem + "-") for n in names), f"no region certificate of {stem}"
 
 
-@pytest.mark.parametrize("cert", CERTS, ids=lambda c: c.parent.name)
+def test_every_seed_of_the_smoothness_comparison_has_a_region_certificate():
+    """Issue 27 item 3 measures the term on 6 seeds: a certificate per member of each
+    variant's committed example 1 runs, and no certificate of anything else."""
+    import json
+
+    expected = set()
+    for variant in ("qbc", "smooth"):
+        runs = sorted((ROOT / "experiments/results/guided" / variant / "archive/runs")
+                      .glob("example1-uniform-*"))
+        for run in runs:
+            n = json.loads((run / "config.json").read_text())["n_seeds"]
+            expected |= {f"guided-{variant}-{run.name}-m{k}" for k in range(n)}
+    assert len(expected) >= 12
+    assert {c.parent.name for c in SMOOTH_CERTS} == expected
+
+
+@pytest.mark.parametrize("cert", CERTS + SMOOTH_CERTS,
+                         ids=lambda c: f"{c.parent.parent.name}/{c.parent.name}")
 def test_a_committed_region_certificate_is_verified(cert, monkeypatch, capsys):
     import json
 
@@ -45,3 +66,14 @@ def test_the_committed_table_is_what_the_certificates_say():
     spec.loader.exec_module(mod)
     assert (REGIONS / "table.md").read_text() == mod.markdown(mod.rows()), (
         "run `python experiments/scripts/regions_table.py` and commit table.md")
+
+
+def test_the_committed_smoothness_table_is_what_the_certificates_say():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "smoothness_table", ROOT / "experiments/scripts/smoothness_table.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert (SMOOTHNESS / "table.md").read_text() == mod.markdown(mod.rows()), (
+        "run `python experiments/scripts/smoothness_table.py` and commit table.md")
