@@ -57,23 +57,14 @@ def test_a_committed_region_certificate_is_verified(cert, monkeypatch, capsys):
     assert res["violations"] == 0
 
 
-def test_the_committed_table_is_what_the_certificates_say():
+@pytest.mark.parametrize("script, folder", [("regions_table", REGIONS),
+                                            ("smoothness_table", SMOOTHNESS)])
+def test_the_committed_table_is_what_the_certificates_say(script, folder):
     import importlib.util
 
     spec = importlib.util.spec_from_file_location(
-        "regions_table", ROOT / "experiments/scripts/regions_table.py")
+        script, ROOT / "experiments/scripts" / f"{script}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert (REGIONS / "table.md").read_text() == mod.markdown(mod.rows()), (
-        "run `python experiments/scripts/regions_table.py` and commit table.md")
-
-
-def test_the_committed_smoothness_table_is_what_the_certificates_say():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "smoothness_table", ROOT / "experiments/scripts/smoothness_table.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    assert (SMOOTHNESS / "table.md").read_text() == mod.markdown(mod.rows()), (
-        "run `python experiments/scripts/smoothness_table.py` and commit table.md")
+    assert (folder / "table.md").read_text() == mod.markdown(mod.rows()), (
+        f"run `python experiments/scripts/{script}.py` and commit table.md")
