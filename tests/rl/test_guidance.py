@@ -478,6 +478,8 @@ def test_committed_full_scale_rows_of_the_readme():
     root = Path(__file__).resolve().parents[2]
     readme = (root / "README.md").read_text()
     rows = {("qbc", "example1"): "| example 1 | ours | the same |",
+            ("qbc", "example2"): "| example 2 | ours | the same |",
+            ("qbc", "example3_case2"): "| example 3 case 2 | ours | the same |",
             ("qbc", "example3_case1"): "| example 3 case 1 | ours | shaping + demos + warm start "
                                        "+ Q-filter |",
             ("potential", "example3_case1"): "| example 3 case 1 | ours, potential reward | "
