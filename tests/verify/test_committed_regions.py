@@ -68,3 +68,16 @@ def test_the_committed_table_is_what_the_certificates_say(script, folder):
     spec.loader.exec_module(mod)
     assert (folder / "table.md").read_text() == mod.markdown(mod.rows()), (
         f"run `python experiments/scripts/{script}.py` and commit table.md")
+
+
+def test_the_readme_bound_on_certified_volume_holds_for_every_committed_certificate():
+    """The README's "≤ 2.3% of any state's volume" is the largest certified share of the
+    satisfiable volume over every committed region certificate, rounded up."""
+    import json
+    import math
+
+    shares = [v["certified_of_satisfiable"] for c in CERTS + SMOOTH_CERTS
+              for v in json.loads(c.read_text())["regions"]["volumes"]
+              if v["certified_of_satisfiable"] is not None]
+    bound = math.ceil(1000 * max(shares)) / 10
+    assert f"certify ≤ {bound}% of any state's volume" in (ROOT / "README.md").read_text()
