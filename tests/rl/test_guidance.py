@@ -484,10 +484,12 @@ def test_committed_full_scale_rows_of_the_readme():
                                        "+ Q-filter |",
             ("potential", "example3_case1"): "| example 3 case 1 | ours, potential reward | "
                                              "the same |"}
-    for (folder, cfg), head in rows.items():
+    rows[("qbc", "example2", "fixed")] = "| example 2 | standard | the same |"
+    for key, head in rows.items():
+        folder, cfg, method = (*key, "uniform")[:3]
         summary = json.loads((root / "experiments/results/guided" / folder / "summary.json")
                              .read_text())
-        s = summary[cfg]["uniform"]
+        s = summary[cfg][method]
         seeds = ", ".join(f"{100 * x:.1f}" for x in s["success_per_seed"])
         claim = f"{100 * s['success_mean']:.1f} ± {100 * s['success_std']:.1f}%"
-        assert f"{head} {seeds} | {claim} |" in readme, (folder, cfg)
+        assert f"{head} {seeds} | {claim} |" in readme, key
