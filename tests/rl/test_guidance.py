@@ -486,6 +486,7 @@ def test_committed_full_scale_rows_of_the_readme():
                                              "the same |"}
     rows[("qbc", "example1", "fixed")] = "| example 1 | standard | the same |"
     rows[("qbc", "example2", "fixed")] = "| example 2 | standard | the same |"
+    rows[("qbc", "example3_case1", "fixed")] = "| example 3 case 1 | standard | the same |"
     rows[("qbc", "example3_case2", "fixed")] = "| example 3 case 2 | standard | the same |"
     for key, head in rows.items():
         folder, cfg, method = (*key, "uniform")[:3]
