@@ -21,9 +21,10 @@ left, the search what remains less a reserve for ``certify.json`` and the figure
 by a figure timed at the start (regions.png is not drawn when it no longer fits). The
 region engine looks at the clock between tile-simulation steps and between chunks of every
 propagation step, and keeps what it proved before the cut. Not cut: the simulation of the
-evaluation starts, certify.json and certify.png, the abstraction engine's first round (the
-macro steps of every base cell), and a single step of any engine, so the command can run
-past the budget by that much (the tests allow 3 s; docs/certification-regions.md).
+evaluation starts, certify.json and certify.png, and a single step of any engine (the
+abstraction engine computes its macro steps, its first round's included, in chunks against
+the deadline, and gives up what is left as failing), so the command can run past the
+budget by that much (the tests allow 3 s; docs/certification-regions.md).
 
 Progress goes to stderr: a bar over the budget's seconds (with the share certified so far)
 where stderr is a terminal, else a line per refinement round or pass (``--verbose`` shows
@@ -82,8 +83,8 @@ def register(subparsers) -> None:
                         "re-bounded at each (default 20)")
     p.add_argument("--budget", type=float, default=600.0,
                    help="seconds for the whole command, the simulations of the evaluation "
-                        "starts and of the certified sets and the writing included (the "
-                        "abstraction engine's first round is not cut; default 600)")
+                        "starts and of the certified sets and the writing included "
+                        "(default 600)")
     p.add_argument("--split-width", type=float, nargs=3, default=(0.25, 0.25, 0.2),
                    metavar=("WX", "WY", "WT"),
                    help="regions: split a propagated set wider than this (default 0.25 "

@@ -111,7 +111,7 @@ def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dic
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import PatchCollection
+    from matplotlib.colors import ListedColormap
     from matplotlib.patches import Rectangle
 
     from ltlcert.outputs import atomic_file
@@ -121,13 +121,12 @@ def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dic
     colours = np.array(["#d62728", "#cccccc", "#2ca02c"])
     fig, axes = plt.subplots(1, len(headings) + 1, figsize=(4 * (len(headings) + 1), 4.2))
     xmin, xmax, ymin, ymax = p.bounds
+    cmap = ListedColormap(colours)
     for ax, th in zip(axes, headings):
         t = th if th < np.pi else th - 2 * np.pi
         sel = np.flatnonzero((p.lo[:, 2] <= t) & (p.hi[:, 2] >= t))
-        rects = [Rectangle((p.lo[i, 0], p.lo[i, 1]), p.hi[i, 0] - p.lo[i, 0],
-                           p.hi[i, 1] - p.lo[i, 1]) for i in sel]
-        ax.add_collection(PatchCollection(rects, facecolor=colours[status[sel]],
-                                          edgecolor="none"))
+        ax.imshow(_raster(p, sel, status), cmap=cmap, vmin=0, vmax=2, origin="lower",
+                  extent=(xmin, xmax, ymin, ymax), interpolation="nearest")
         ax.set_title(f"θ = {th / np.pi:+.2f}π")
     big = max(sets, key=lambda k: len(sets[k]))
     st, row = np.asarray(sets[big]), starts[big]
@@ -149,6 +148,29 @@ def plot_certificate(cert: Certificate, task, starts: dict[str, dict], sets: dic
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+#: Pixels per side of a heat map: its cost no longer grows with the leaves (tens of
+#: thousands of patches took seconds a panel, past the budget's figure reserve).
+RASTER = 440
+
+
+def _raster(p, sel: np.ndarray, status: np.ndarray, n: int = RASTER) -> np.ndarray:
+    """(n, n) masked image (rows y, columns x) of the leaves ``sel`` coloured by ``status``
+    (2 certified, 1 unknown, 0 failing); a leaf narrower than a pixel still colours the pixel
+    holding its lower corner."""
+    xmin, xmax, ymin, ymax = p.bounds
+    fx, fy = n / (xmax - xmin), n / (ymax - ymin)
+    x0 = np.clip(np.floor((p.lo[sel, 0] - xmin) * fx), 0, n - 1).astype(int)
+    y0 = np.clip(np.floor((p.lo[sel, 1] - ymin) * fy), 0, n - 1).astype(int)
+    x1 = np.maximum(np.round((p.hi[sel, 0] - xmin) * fx).astype(int), x0 + 1)
+    y1 = np.maximum(np.round((p.hi[sel, 1] - ymin) * fy).astype(int), y0 + 1)
+    img = np.full((n, n), -1)
+    # certified leaves first, so that where leaves meet at a pixel the worse one shows: a
+    # pixel is green only if every leaf drawn on it is certified
+    for i in np.argsort(-status[sel], kind="stable"):
+        img[y0[i]:y1[i], x0[i]:x1[i]] = status[sel[i]]
+    return np.ma.masked_less(img, 0)
 
 
 def figure_seconds() -> float:

@@ -4,7 +4,9 @@
 (:mod:`~ltlcert.verify.abstraction`), solves it (:mod:`~ltlcert.verify.fixpoint`), and then,
 while the budget lasts, halves the leaves that are neither certified nor refuted (widest
 dimension first, :meth:`~ltlcert.verify.partition.Partition.split`) and solves again.
-Transitions of kept leaves are reused; only their successor lists are looked up again.
+Transitions of kept leaves are reused; only their successor lists are looked up again. The
+budget holds from the first round on: its macro steps are computed in chunks against the
+deadline, and what is left when it passes counts as failing.
 
 A leaf is *refuted* in the initial product state (q₀, V full) when the controller,
 simulated from the leaf's centre for the horizon, fails: then no certificate can hold for the
@@ -148,18 +150,53 @@ def _projections(part: Partition, n_live: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _refute(controller, task, tables, part: Partition, live: np.ndarray, leaves: np.ndarray,
-            horizon: int) -> np.ndarray:
+            horizon: int, deadline: float = np.inf) -> np.ndarray:
     """(len(leaves), n_live) bool: simulated from the leaf centre in (q₀, V full), the
     controller fails (other product states are not simulated: it would cost a rollout of
-    the horizon per leaf and state, and they never refute)."""
+    the horizon per leaf and state, and they never refute). Chunks of :data:`CHUNK` leaves
+    start only before ``deadline``; leaves left over are not refuted (they may be refined)."""
     out = np.zeros((len(leaves), len(live)), dtype=bool)
     if not len(leaves):
         return out
     centre = 0.5 * (part.lo[leaves] + part.hi[leaves])
     centre[:, 2] = np.where(centre[:, 2] >= np.pi, centre[:, 2] - 2 * np.pi, centre[:, 2])
     j = int(np.flatnonzero(live == tables.initial)[0])
-    out[:, j] = ~simulate(controller, task, centre, horizon, int(tables.q_of[tables.initial]))
+    for a in range(0, len(leaves), 8 * CHUNK):
+        if time.perf_counter() >= deadline:
+            break
+        out[a:a + 8 * CHUNK, j] = ~simulate(controller, task, centre[a:a + 8 * CHUNK], horizon,
+                                            int(tables.q_of[tables.initial]))
     return out
+
+
+#: Abstract states whose macro steps are computed between two looks at the clock (about a
+#: second for a 2×256 network on one core): what ``--budget`` may be overrun by.
+CHUNK = 512
+
+
+def _macro_steps_before(deadline: float, controller, tables: AutomatonTables, lo, hi, state,
+                        hold: int, **kw) -> tuple[MacroSteps, int]:
+    """:func:`macro_steps` in chunks of :data:`CHUNK` rows, each started only before
+    ``deadline``; the rows left over are given up as failing (sound: a failing abstract
+    state certifies nothing, and nothing through it). Returns the steps and the number of
+    rows computed."""
+    parts = []
+    done = 0
+    while done < len(lo) and time.perf_counter() < deadline:
+        end = min(done + CHUNK, len(lo))
+        parts.append(macro_steps(controller, tables, lo[done:end], hi[done:end],
+                                 state[done:end], hold, **kw))
+        done = end
+    if done < len(lo):
+        parts.append(_failing(len(lo) - done, hold, tables.n_slots))
+    return MacroSteps.concat(parts, hold, tables.n_slots), done
+
+
+def _failing(n: int, hold: int, n_slots: int) -> MacroSteps:
+    """``n`` abstract states given up as failing (not computed before the deadline)."""
+    return MacroSteps(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64),
+                      np.zeros((n, n_slots, 3)), np.zeros((n, n_slots, 3)),
+                      np.zeros((n, n_slots), dtype=bool), np.zeros((n, len(DIRECTIONS))), hold)
 
 
 def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24),
@@ -175,7 +212,10 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
     grid : (nx, ny, nt) base cells.
     hold : K, car steps per abstract transition.
     horizon : H — certified states reach acceptance within H − 1 steps (co-safety).
-    budget : seconds; refinement rounds start only while time is left.
+    budget : seconds from the call; refinement rounds start only while time is left, and
+        within a round every chunk of macro steps or of refuting simulations starts before
+        the deadline (the first round included): abstract states not computed by then are
+        given up as failing (``settings["states_not_computed"]``), and no round follows.
     refute : simulate leaf centres, so failing leaves are not refined.
     max_depth : no leaf is halved more than this many times.
     max_rounds : stop after this many refinement rounds (None: the budget decides), so
@@ -203,21 +243,25 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
     refuted = np.zeros((0, n_live), dtype=bool)
     history: list[dict] = []
     rate = None
+    deadline = t0 + budget        # every chunk of work starts before it (issue 27 item 5)
+    not_computed = 0
     while True:
         t_round = time.perf_counter()
         rows = np.tile(np.arange(n_live), len(new))      # leaf-major: x = leaf · n_live + j
         lv = np.repeat(new, n_live)
-        fresh = macro_steps(controller, tables, part.lo[lv], part.hi[lv], live[rows], hold,
-                            cell=part.cell_size, max_span=MAX_SPAN, **dyn)
+        fresh, n_done = _macro_steps_before(deadline, controller, tables, part.lo[lv],
+                                            part.hi[lv], live[rows], hold,
+                                            cell=part.cell_size, max_span=MAX_SPAN, **dyn)
+        not_computed += len(lv) - n_done
         ms = MacroSteps.concat([ms, fresh], hold, tables.n_slots)
         if refute:
             refuted = np.concatenate([refuted, _refute(controller, task, tables, part, live,
-                                                       new, horizon)])
+                                                       new, horizon, deadline)])
         else:
             refuted = np.concatenate([refuted, np.zeros((len(new), n_live), dtype=bool)])
         t_macro = time.perf_counter() - t_round
-        if len(new):
-            rate = len(new) * n_live / max(t_macro, 1e-9)
+        if n_done:
+            rate = n_done / max(t_macro, 1e-9)
         ptr, tgt, flag, wide = _transitions(part, tables, live_index, n_live, ms)
         fail = ms.fail | wide
         if tables.buchi:
@@ -244,7 +288,7 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
             n_fit = len(todo) if len(history) <= max_rounds else 0
         else:
             n_fit = int(min((left - 2 * lookup) * rate / (2 * n_live), 1e12)) if rate else 0
-        if not len(todo) or n_fit < 1:
+        if not len(todo) or n_fit < 1 or n_done < len(lv):
             break
         if n_fit < len(todo):   # the largest unknown leaves first
             todo = todo[np.argsort(-part.volume()[todo], kind="stable")[:n_fit]]
@@ -259,5 +303,6 @@ def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40
     cert.settings = {"grid": list(grid), "hold": hold, "horizon": horizon, "budget": budget,
                      "integrator": task.integrator, "dt": task.dt, "max_depth": max_depth,
                      "mode": "buchi" if tables.buchi else "co-safety (bounded attractor)",
+                     "states_not_computed": int(not_computed),
                      "seconds": time.perf_counter() - t0}
     return cert

@@ -100,3 +100,55 @@ def test_buchi_nested_fixed_point():
     flag = np.array([False, True, False, False])
     ok = buchi(ptr, succ, flag, np.zeros(4, dtype=bool))
     assert ok.tolist() == [True, True, False, True]
+
+
+def test_the_budget_cuts_the_first_round(strip_task):
+    """Issue 27 item 5: the abstraction engine's first round (the macro steps of every base
+    cell) is computed in chunks against the deadline; what is left counts as failing, so a
+    cut certificate certifies a subset of the uncut one and no refinement round follows."""
+    import time
+
+    ctrl = HeadingController({0: 0.0})
+    kw = dict(grid=(20, 20, 16), hold=20, horizon=200, refute=False, max_rounds=0)
+    full = certify_controller(ctrl, strip_task, budget=float("inf"), **kw)
+    t = time.perf_counter()
+    cut = certify_controller(ctrl, strip_task, budget=0.25 * full.settings["seconds"], **kw)
+    assert time.perf_counter() - t < full.settings["seconds"]   # it did stop early
+    assert 0 < cut.settings["states_not_computed"] < 20 * 20 * 16
+    assert full.settings["states_not_computed"] == 0 and len(cut.history) == 1
+    assert not (cut.certified & ~full.certified).any()
+    assert cut.coverage()["certified"] < full.coverage()["certified"]
+
+
+def test_a_cut_round_keeps_what_it_computed(strip_task, monkeypatch):
+    """With a stand-in clock that advances a second per look, exactly the chunks started
+    before the deadline are computed (independent of the machine's speed)."""
+    import ltlcert.verify.refine as refine
+
+    class Clock:
+        now = 0.0
+
+        def perf_counter(self):
+            self.now += 1.0
+            return self.now
+
+    monkeypatch.setattr(refine, "time", Clock())
+    monkeypatch.setattr(refine, "CHUNK", 100)
+    cert = certify_controller(HeadingController({0: 0.0}), strip_task, grid=(10, 10, 8),
+                              hold=20, horizon=200, refute=False, budget=4.5)
+    # t0 = 1 and the round starts at 2; the looks at 3, 4 and 5 start a chunk each
+    # (5 < 1 + 4.5), the one at 6 does not
+    assert cert.settings["states_not_computed"] == 10 * 10 * 8 - 3 * 100
+
+
+def test_the_heat_map_raster_shows_the_worse_leaf_where_leaves_meet():
+    from ltlcert.verify.certificate import _raster
+    from ltlcert.verify.partition import Partition
+
+    part = Partition.grid((0.0, 2.0, 0.0, 1.0), (2, 1, 2))   # leaves: x halves × θ halves
+    status = np.array([2, 2, 2, 0])
+    img = _raster(part, np.arange(4), status, n=8)
+    assert (img[:, :4] == 2).all()                 # both θ halves of the west leaf certified
+    assert (img[:, 4:] == 0).all()                 # the east leaf's θ halves disagree
+    assert not img.mask.any()
+    assert _raster(part, np.array([0]), status, n=8).mask[:, 4:].all()   # no leaf: blank

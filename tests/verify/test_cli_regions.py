@@ -60,7 +60,7 @@ def test_check_certificate_names_a_file_that_is_not_one(tmp_path, capsys):
 TOLERANCE = 3.0
 
 
-@pytest.mark.parametrize("engine", ["regions", "zonotopes"])
+@pytest.mark.parametrize("engine", ["regions", "zonotopes", "abstraction"])
 def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
     """Issue 27 item 5: --budget is the command's wall time, writing included; a region
     certificate cut by it still holds what it proved (the checker accepts it)."""
@@ -72,7 +72,9 @@ def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
     # that leaves ~40 s to the rest whatever the machine's load
     budget = round(40.0 + 40.0 * figure_seconds())
     t = time.perf_counter()
-    assert main(["certify", str(tiny_run), "--engine", engine, "--grid", "20x20x8",
+    # the abstraction engine's first round on the finer grid outlasts the budget
+    grid = "60x60x24" if engine == "abstraction" else "20x20x8"
+    assert main(["certify", str(tiny_run), "--engine", engine, "--grid", grid,
                  "--horizon", "30", "--n-tight", "20", "--budget", str(budget),
                  "--samples", "500", "--arithmetic", "float64",
                  "--out-dir", str(tmp_path)]) == 0
