@@ -483,7 +483,9 @@ def test_committed_full_scale_rows_of_the_readme():
             ("qbc", "example3_case1"): "| example 3 case 1 | ours | shaping + demos + warm start "
                                        "+ Q-filter |",
             ("potential", "example3_case1"): "| example 3 case 1 | ours, potential reward | "
-                                             "the same |"}
+                                             "the same |",
+            ("potential-patrol", "example5_patrol"): "| patrol | ours, potential reward | "
+                                                     "guided exploration |"}
     rows[("qbc", "example1", "fixed")] = "| example 1 | standard | the same |"
     rows[("qbc", "example2", "fixed")] = "| example 2 | standard | the same |"
     rows[("qbc", "example3_case1", "fixed")] = "| example 3 case 1 | standard | the same |"
