@@ -484,6 +484,8 @@ def test_committed_full_scale_rows_of_the_readme():
                                        "+ Q-filter |",
             ("potential", "example3_case1"): "| example 3 case 1 | ours, potential reward | "
                                              "the same |",
+            ("potential", "example1"): "| example 1 | ours, potential reward | shaping + "
+                                       "demos + warm start + Q-filter |",
             ("potential", "example2"): "| example 2 | ours, potential reward | shaping + "
                                        "demos + warm start + Q-filter |",
             ("potential-patrol", "example5_patrol"): "| patrol | ours, potential reward | "
