@@ -488,6 +488,8 @@ def test_committed_full_scale_rows_of_the_readme():
                                        "demos + warm start + Q-filter |",
             ("potential", "example2"): "| example 2 | ours, potential reward | shaping + "
                                        "demos + warm start + Q-filter |",
+            ("potential", "example3_case2"): "| example 3 case 2 | ours, potential reward | "
+                                             "the same |",
             ("potential-patrol", "example5_patrol"): "| patrol | ours, potential reward | "
                                                      "guided exploration |"}
     rows[("qbc", "example1", "fixed")] = "| example 1 | standard | the same |"
