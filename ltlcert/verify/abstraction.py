@@ -176,12 +176,16 @@ class MacroSteps:
     hold: int
 
     @classmethod
+    def failing(cls, n: int, hold: int, n_slots: int) -> "MacroSteps":
+        """``n`` abstract states given up as failing (e.g. not computed before a deadline)."""
+        return cls(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64),
+                   np.zeros((n, n_slots, 3)), np.zeros((n, n_slots, 3)),
+                   np.zeros((n, n_slots), dtype=bool), np.zeros((n, len(DIRECTIONS))), hold)
+
+    @classmethod
     def concat(cls, parts: list["MacroSteps"], hold: int, n_slots: int) -> "MacroSteps":
         if not parts:
-            z = np.zeros(0, dtype=bool)
-            return cls(z, z.astype(int), np.zeros((0, n_slots, 3)), np.zeros((0, n_slots, 3)),
-                       np.zeros((0, n_slots), dtype=bool), np.zeros((0, len(DIRECTIONS))),
-                       hold)
+            return cls.failing(0, hold, n_slots)
         return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in _FIELDS), hold)
 
     def take(self, idx: np.ndarray) -> "MacroSteps":

@@ -153,7 +153,7 @@ def _refute(controller, task, tables, part: Partition, live: np.ndarray, leaves:
             horizon: int, deadline: float = np.inf) -> np.ndarray:
     """(len(leaves), n_live) bool: simulated from the leaf centre in (q₀, V full), the
     controller fails (other product states are not simulated: it would cost a rollout of
-    the horizon per leaf and state, and they never refute). Chunks of :data:`CHUNK` leaves
+    the horizon per leaf and state, and they never refute). Chunks of 8 · :data:`CHUNK` leaves
     start only before ``deadline``; leaves left over are not refuted (they may be refined)."""
     out = np.zeros((len(leaves), len(live)), dtype=bool)
     if not len(leaves):
@@ -161,11 +161,12 @@ def _refute(controller, task, tables, part: Partition, live: np.ndarray, leaves:
     centre = 0.5 * (part.lo[leaves] + part.hi[leaves])
     centre[:, 2] = np.where(centre[:, 2] >= np.pi, centre[:, 2] - 2 * np.pi, centre[:, 2])
     j = int(np.flatnonzero(live == tables.initial)[0])
-    for a in range(0, len(leaves), 8 * CHUNK):
+    step = 8 * CHUNK            # a rollout per leaf costs far less than its macro steps
+    for a in range(0, len(leaves), step):
         if time.perf_counter() >= deadline:
             break
-        out[a:a + 8 * CHUNK, j] = ~simulate(controller, task, centre[a:a + 8 * CHUNK], horizon,
-                                            int(tables.q_of[tables.initial]))
+        out[a:a + step, j] = ~simulate(controller, task, centre[a:a + step], horizon,
+                                       int(tables.q_of[tables.initial]))
     return out
 
 
@@ -188,15 +189,8 @@ def _macro_steps_before(deadline: float, controller, tables: AutomatonTables, lo
                                  state[done:end], hold, **kw))
         done = end
     if done < len(lo):
-        parts.append(_failing(len(lo) - done, hold, tables.n_slots))
+        parts.append(MacroSteps.failing(len(lo) - done, hold, tables.n_slots))
     return MacroSteps.concat(parts, hold, tables.n_slots), done
-
-
-def _failing(n: int, hold: int, n_slots: int) -> MacroSteps:
-    """``n`` abstract states given up as failing (not computed before the deadline)."""
-    return MacroSteps(np.ones(n, dtype=bool), np.zeros(n, dtype=np.int64),
-                      np.zeros((n, n_slots, 3)), np.zeros((n, n_slots, 3)),
-                      np.zeros((n, n_slots), dtype=bool), np.zeros((n, len(DIRECTIONS))), hold)
 
 
 def certify_controller(controller, task, *, grid: tuple[int, int, int] = (40, 40, 24),
