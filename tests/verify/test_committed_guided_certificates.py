@@ -30,42 +30,44 @@ def _script():
     return mod
 
 
-def _members() -> list[tuple[Path, str, int]]:
-    out = []
-    for folder in FOLDERS:
-        for run in sorted(p for p in (folder / "archive" / "runs").iterdir() if p.is_dir()):
-            n = json.loads((run / "config.json").read_text()).get("n_seeds", 1)
-            out += [(folder, run.name, k) for k in range(n)]
-    return out
+def _runs() -> list[tuple[Path, str]]:
+    return [(folder, run.name) for folder in FOLDERS
+            for run in sorted(p for p in (folder / "archive" / "runs").iterdir() if p.is_dir())]
 
 
 def test_the_guided_trainings_have_certificates():
     assert (GUIDED / "qbc") in FOLDERS
 
 
-@pytest.mark.parametrize("folder, run, member", _members(),
+@pytest.mark.parametrize("folder, run", _runs(),
                          ids=lambda x: x.name if isinstance(x, Path) else str(x))
-def test_every_guided_policy_is_certified_by_the_deployed_arithmetic(folder, run, member):
+def test_every_guided_policy_is_certified_by_the_deployed_arithmetic(folder, run):
+    """All members of a run are evaluated in one batch: the float64 actor acts member by
+    member (``ltlcert.rl.evaluate._float64_actor``), so each row is what a one-member
+    evaluation gives, at a third of the closed-loop steps."""
     from ltlcert.config import build_task, config_from_dict
     from ltlcert.envs import initial_states
     from ltlcert.rl.evaluate import evaluate
     from ltlcert.rl.train import load_agent
 
-    path = folder / "certify" / run / f"member{member}" / "zonotopes-float64" / "certify.json"
-    assert path.exists(), f"no committed certificate {path.relative_to(ROOT)}"
-    cert = json.loads(path.read_text())
-    assert cert["arithmetic"] == "float64" and cert["member"] == member
-    assert Path(cert["run"]) == (folder / "archive" / "runs" / run).relative_to(ROOT)
     agent, meta = load_agent(folder / "archive" / "runs" / run)
     cfg = config_from_dict(meta["experiment"])
     task = build_task(cfg)
     states = initial_states(task.workspace, 30, cfg.evaluation.seed)
-    res = evaluate(agent.member(member), task, states=states, horizon=cfg.evaluation.horizon,
+    res = evaluate(agent, task, states=states, horizon=cfg.evaluation.horizon,
                    arithmetic="float64")
-    success = res.success[0].astype(bool).tolist()
-    starts = cert["starts"]["eval30"]
-    assert sorted(starts["failing_indices"]) == [i for i, ok in enumerate(success) if not ok]
-    assert all(success[i] for i in starts["certified_indices"])
+    assert res.success.shape == (agent.n_members, 30)
+    for member in range(agent.n_members):
+        path = folder / "certify" / run / f"member{member}" / "zonotopes-float64" / "certify.json"
+        assert path.exists(), f"no committed certificate {path.relative_to(ROOT)}"
+        cert = json.loads(path.read_text())
+        assert cert["arithmetic"] == "float64" and cert["member"] == member
+        assert Path(cert["run"]) == (folder / "archive" / "runs" / run).relative_to(ROOT)
+        success = res.success[member].astype(bool).tolist()
+        starts = cert["starts"]["eval30"]
+        assert sorted(starts["failing_indices"]) == [i for i, ok in enumerate(success)
+                                                     if not ok], (run, member)
+        assert all(success[i] for i in starts["certified_indices"]), (run, member)
 
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=lambda f: f.name)
