@@ -69,8 +69,9 @@ def test_the_budget_caps_the_whole_command(tiny_run, tmp_path, engine):
     from ltlcert.verify.certificate import figure_seconds
 
     # the command keeps ~32 figure units for its figures (measured at its start): a budget
-    # that leaves ~40 s to the rest whatever the machine's load
-    budget = round(40.0 + 40.0 * figure_seconds())
+    # that leaves ~25 s to the rest whatever the machine's load (the evaluation starts and
+    # the abstraction are a few seconds of it; each engine's search is cut by the rest)
+    budget = round(25.0 + 40.0 * figure_seconds())
     t = time.perf_counter()
     # the abstraction engine's first round on the finer grid outlasts the budget
     grid = "60x60x24" if engine == "abstraction" else "20x20x8"
